@@ -1,0 +1,36 @@
+# trifinger_hrl: every target installs what it needs into .venv first.
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: venv demo test eval bench lint clean
+
+venv: $(STAMP)
+
+# Re-created only when pyproject.toml changes.
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 2; }
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@touch $(STAMP)
+
+demo: venv
+	$(BIN)/trifinger-hrl demo --out demo
+
+test: venv
+	$(BIN)/python -m pytest -q
+
+eval: venv
+	$(BIN)/trifinger-hrl evaluate --n 10 --seed 0 --out eval
+
+bench: venv
+	$(BIN)/trifinger-hrl bench
+
+lint: venv
+	$(BIN)/ruff check src tests evaluate_policy.py
+	$(BIN)/ruff format --check src tests evaluate_policy.py
+
+clean:
+	rm -rf $(VENV) demo eval bench .pytest_cache .ruff_cache

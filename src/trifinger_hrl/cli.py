@@ -1,0 +1,153 @@
+"""``trifinger-hrl``: demo | evaluate | replay.
+
+Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
+code 2, before any episode starts or any file is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from trifinger_hrl import robot
+from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
+from trifinger_hrl.platform.factory import PlatformUnavailableError
+from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
+
+EXIT_BAD_INPUT = 2
+_USER_ERRORS = (InvalidTrajectoryError, UnknownPolicyError, PlatformUnavailableError)
+
+
+class CliInputError(ValueError):
+    """A command-line argument that cannot be used."""
+
+
+def _check_steps(args: argparse.Namespace) -> None:
+    if not 1 <= args.steps <= robot.EPISODE_STEPS:
+        raise CliInputError(f"--steps must be in [1, {robot.EPISODE_STEPS}], got {args.steps}")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.episode import run_episode
+    from trifinger_hrl.evaluation.plots import plot_tracking
+    from trifinger_hrl.evaluation.video import VideoRecorder
+    from trifinger_hrl.platform.factory import make_platform
+    from trifinger_hrl.task import sample_trajectory
+
+    _check_steps(args)
+    policy = load_policy(args.policy)
+    trajectory = sample_trajectory(args.seed)
+    out = Path(args.out)
+    recorder = None if args.no_video else VideoRecorder(trajectory)
+    print(f"demo: policy '{args.policy}', trajectory seed {args.seed}, {args.steps} steps")
+    start = time.perf_counter()
+    result = run_episode(
+        policy,
+        trajectory,
+        make_platform("sim"),
+        n_steps=args.steps,
+        on_tick=recorder,
+        progress=True,
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    plot = plot_tracking(result.trace, out / "tracking.png", title=f"demo: {args.policy}")
+    print(f"plot:  {plot}")
+    if recorder is not None:
+        print(f"video: {recorder.save(out / 'episode.mp4')}")
+    print(f"wall time: {time.perf_counter() - start:.0f} s")
+    print(f"score: {result.score:.1f}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.evaluate import evaluate, seeded_trajectories
+
+    _check_steps(args)
+    load_policy(args.policy)
+    if args.trajectories is not None:
+        trajectories = [(None, t) for t in load_trajectory_set(args.trajectories)]
+    else:
+        if args.n < 1:
+            raise CliInputError(f"--n must be at least 1, got {args.n}")
+        trajectories = seeded_trajectories(args.n, args.seed)
+    replay = not args.no_replay
+    if replay and args.steps != robot.EPISODE_STEPS:
+        raise CliInputError(
+            f"the official replay only accepts full {robot.EPISODE_STEPS}-step episodes; "
+            "add --no-replay to run shorter ones"
+        )
+    report = evaluate(
+        args.policy, trajectories, args.out, workers=args.workers, replay=replay, n_steps=args.steps
+    )
+    s = report.summary
+    print(f"episodes: {s.n}  workers: {report.workers}  wall: {report.wall_s:.0f} s")
+    print(f"score: mean {s.mean:.1f}  median {s.median:.1f}  std {s.std:.1f}")
+    if replay:
+        print(f"replay verified: {'all' if report.all_replays_verified else 'NOT ALL'}")
+    print(f"report: {Path(args.out) / 'report.md'}")
+    return 0 if report.all_replays_verified in (True, None) else 1
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.replay import replay_log
+
+    trajectory = load_trajectory(args.trajectory)
+    if not Path(args.log).is_file():
+        raise CliInputError(f"action log not found: {args.log}")
+    result = replay_log(args.log, trajectory)
+    if not result.verified:
+        print(f"replay rejected: {result.message}", file=sys.stderr)
+        return 1
+    print(f"replay verified ({result.wall_s:.0f} s)")
+    print(f"score: {result.score:.1f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="trifinger-hrl", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    policies = ", ".join(known_policies())
+
+    demo = sub.add_parser("demo", help="one seeded episode with a plot and a video")
+    demo.add_argument("--policy", default="default", help=f"one of: {policies}")
+    demo.add_argument("--seed", type=int, default=0, help="trajectory seed (default 0)")
+    demo.add_argument("--out", default="demo", help="output folder (default demo/)")
+    demo.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    demo.add_argument("--no-video", action="store_true", help="skip the MP4")
+    demo.set_defaults(func=cmd_demo)
+
+    ev = sub.add_parser("evaluate", help="the official protocol: episodes, logs, replay, report")
+    ev.add_argument("--policy", default="default", help=f"one of: {policies}")
+    source = ev.add_mutually_exclusive_group()
+    source.add_argument("--trajectories", metavar="FILE", help="JSON: one trajectory or a list")
+    source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
+    ev.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    ev.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ev.add_argument("--out", default="eval", help="output folder (default eval/)")
+    ev.add_argument("--no-replay", action="store_true", help="skip the official replay check")
+    ev.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    ev.set_defaults(func=cmd_evaluate)
+
+    rp = sub.add_parser("replay", help="re-score an action log with the official replay")
+    rp.add_argument("log", help="action log written by store_action_log")
+    rp.add_argument("trajectory", help="trajectory: JSON string or file")
+    rp.set_defaults(func=cmd_replay)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (*_USER_ERRORS, CliInputError) as err:
+        print(f"trifinger-hrl {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"trifinger-hrl {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

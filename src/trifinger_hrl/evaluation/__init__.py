@@ -1,0 +1,1 @@
+"""Official protocol: episodes, replay check, reports, plots and video."""

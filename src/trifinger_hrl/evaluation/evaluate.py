@@ -1,0 +1,117 @@
+"""The official protocol over many trajectories, in parallel processes.
+
+Each worker runs one 120 000-step episode, stores the platform's action log,
+draws the tracking plot and, unless skipped, re-scores the log with the official
+``replay_action_log``.
+"""
+
+from __future__ import annotations
+
+import gc
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from trifinger_hrl import robot
+from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.evaluation.plots import plot_tracking
+from trifinger_hrl.evaluation.replay import replay_log
+from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
+from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
+from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.task import Trajectory, parse_trajectory_json, sample_trajectory
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    index: int
+    seed: int | None
+    trajectory_json: str
+    policy: str
+    out_dir: str
+    replay: bool
+    n_steps: int = robot.EPISODE_STEPS
+
+
+def run_job(job: EpisodeJob) -> EpisodeReport:
+    """One episode, its log, its plot and its replay (runs in a worker process)."""
+    trajectory = parse_trajectory_json(job.trajectory_json)
+    out_dir = Path(job.out_dir)
+    log_path = out_dir / f"action_log_{job.index:02d}.p"
+    plot_path = out_dir / f"episode_{job.index:02d}.png"
+    platform = make_platform("sim")
+    result = run_episode(load_policy(job.policy), trajectory, platform, n_steps=job.n_steps)
+    platform.store_action_log(str(log_path))
+    del platform  # its action log holds ~1 GB; free it before the replay loads the file
+    gc.collect()
+    plot_tracking(result.trace, plot_path, title=f"{job.policy}, episode {job.index}")
+    replay = None
+    if job.replay:
+        replay = replay_log(log_path, trajectory)
+    return EpisodeReport(
+        index=job.index,
+        seed=job.seed,
+        score=result.score,
+        replay_verified=None if replay is None else replay.verified,
+        replay_score=None if replay is None else replay.score,
+        replay_message="" if replay is None else replay.message,
+        wall_s=result.wall_s,
+        replay_wall_s=0.0 if replay is None else replay.wall_s,
+        commands_over_limits=result.commands_over_limits,
+        action_log=log_path.name,
+        plot=plot_path.name,
+    )
+
+
+def seeded_trajectories(n: int, seed: int) -> list[tuple[int, Trajectory]]:
+    """``n`` official random trajectories with seeds ``seed, seed + 1, …``."""
+    return [(seed + i, sample_trajectory(seed + i)) for i in range(n)]
+
+
+def evaluate(
+    policy: str,
+    trajectories: list[tuple[int | None, Trajectory]],
+    out_dir: str | Path,
+    workers: int | None = None,
+    replay: bool = True,
+    n_steps: int = robot.EPISODE_STEPS,
+    progress: bool = True,
+) -> EvaluationReport:
+    """Run every trajectory, write ``report.json``/``report.md`` and return the report."""
+    load_policy(policy)  # fail fast on an unknown name, before any process starts
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(trajectories)))
+    jobs = [
+        EpisodeJob(i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps)
+        for i, (seed, traj) in enumerate(trajectories)
+    ]
+    start = time.perf_counter()
+    reports: list[EpisodeReport] = []
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(run_job, job) for job in jobs]
+        bar = tqdm(as_completed(futures), total=len(jobs), unit="episode", disable=not progress)
+        for future in bar:
+            report = future.result()
+            reports.append(report)
+            bar.set_postfix(last_score=f"{report.score:.0f}")
+    reports.sort(key=lambda r: r.index)
+    verified = None if not replay else all(r.replay_verified for r in reports)
+    evaluation = EvaluationReport(
+        policy=f"{policy} ({resolve_policy_name(policy)})"
+        if policy != resolve_policy_name(policy)
+        else policy,
+        workers=workers,
+        wall_s=time.perf_counter() - start,
+        summary=Summary.of([r.score for r in reports]),
+        all_replays_verified=verified,
+        episodes=reports,
+    )
+    evaluation.write(out_dir)
+    return evaluation

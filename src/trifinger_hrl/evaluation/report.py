@@ -1,0 +1,82 @@
+"""Evaluation reports: ``report.json`` and ``report.md``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EpisodeReport:
+    index: int
+    seed: int | None  # trajectory seed, None for trajectories read from a file
+    score: float  # computed during the run
+    replay_verified: bool | None  # None when the replay was skipped
+    replay_score: float | None
+    replay_message: str
+    wall_s: float  # the episode loop
+    replay_wall_s: float
+    commands_over_limits: int
+    action_log: str
+    plot: str
+
+
+@dataclass(frozen=True)
+class Summary:
+    mean: float
+    median: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, scores: list[float]) -> Summary:
+        values = np.asarray(scores, dtype=float)
+        return cls(float(values.mean()), float(np.median(values)), float(values.std()), len(values))
+
+
+@dataclass(frozen=True)
+class EvaluationReport:
+    policy: str
+    workers: int
+    wall_s: float  # the whole evaluation, replays included
+    summary: Summary
+    all_replays_verified: bool | None
+    episodes: list[EpisodeReport]
+
+    def write(self, out_dir: str | Path) -> tuple[Path, Path]:
+        out_dir = Path(out_dir)
+        json_path = out_dir / "report.json"
+        md_path = out_dir / "report.md"
+        json_path.write_text(json.dumps(asdict(self), indent=2) + "\n")
+        md_path.write_text(self.markdown())
+        return json_path, md_path
+
+    def markdown(self) -> str:
+        s = self.summary
+        verified = {True: "yes", False: "NO", None: "skipped"}[self.all_replays_verified]
+        lines = [
+            f"# Evaluation of policy `{self.policy}`",
+            "",
+            f"- episodes: {s.n}, workers: {self.workers}, wall time: {self.wall_s:.0f} s",
+            f"- score: mean **{s.mean:.0f}**, median {s.median:.0f}, std {s.std:.0f}",
+            f"- every action log verified by the official replay: {verified}",
+            "",
+            "| episode | seed | score | replay score | verified | over-limit commands | wall [s] |",
+            "|---:|---:|---:|---:|:---:|---:|---:|",
+        ]
+        for e in self.episodes:
+            replay = "" if e.replay_score is None else f"{e.replay_score:.0f}"
+            ok = {True: "yes", False: "NO", None: "-"}[e.replay_verified]
+            seed = "" if e.seed is None else str(e.seed)
+            lines.append(
+                f"| {e.index} | {seed} | {e.score:.0f} | {replay} | {ok} | "
+                f"{e.commands_over_limits} | {e.wall_s:.0f} |"
+            )
+        failed = [e for e in self.episodes if e.replay_verified is False]
+        if failed:
+            lines += ["", "## Rejected replays", ""]
+            lines += [f"- episode {e.index}: {e.replay_message}" for e in failed]
+        return "\n".join(lines) + "\n"

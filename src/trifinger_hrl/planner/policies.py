@@ -1,0 +1,77 @@
+"""Policies behind the public ``load_policy`` name registry.
+
+A policy turns, every 1 kHz tick, the platform's observations into a
+``JointCommand``. It never steps the platform: the runner owns the loop.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+
+from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.task import Trajectory, parse_trajectory
+
+
+class UnknownPolicyError(ValueError):
+    """``load_policy`` was given a name it does not know."""
+
+
+class Policy(abc.ABC):
+    """Base class: ``reset`` once per episode, then ``act`` every tick."""
+
+    name: str = "policy"
+
+    def __init__(self) -> None:
+        self.trajectory: Trajectory | None = None
+
+    def reset(self, trajectory) -> None:
+        """Start an episode on ``trajectory`` (``Trajectory`` or ``[(t, [x, y, z]), ...]``)."""
+        self.trajectory = (
+            trajectory if isinstance(trajectory, Trajectory) else parse_trajectory(trajectory)
+        )
+
+    @abc.abstractmethod
+    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
+        """Command for the next tick, from the observations of step ``t``."""
+
+
+class HoldPolicy(Policy):
+    """Keeps every joint at the default position: the do-nothing baseline."""
+
+    name = "hold"
+
+    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
+        return JointCommand.hold()
+
+
+_FACTORIES: dict[str, Callable[[], Policy]] = {
+    "hold": HoldPolicy,
+}
+_ALIASES: dict[str, str] = {
+    "default": "hold",
+}
+
+
+def known_policies() -> list[str]:
+    """Names accepted by ``load_policy``, aliases included."""
+    return sorted([*_FACTORIES, *_ALIASES])
+
+
+def resolve_policy_name(name: str) -> str:
+    """The registry name behind ``name`` (follows aliases such as ``"default"``)."""
+    return _ALIASES.get(name, name)
+
+
+def load_policy(name: str = "default") -> Policy:
+    """Create a fresh policy by name.
+
+    Raises:
+        UnknownPolicyError: for an unknown name; the message lists the known ones.
+    """
+    factory = _FACTORIES.get(resolve_policy_name(name))
+    if factory is None:
+        raise UnknownPolicyError(
+            f"unknown policy {name!r}; known policies: {', '.join(known_policies())}"
+        )
+    return factory()

@@ -1,0 +1,220 @@
+"""The official task: goal trajectories, the active goal, per-step cost and score.
+
+A trajectory is a list of ``(t, [x, y, z])``: from step ``t`` on, the cube should be
+at ``[x, y, z]`` (world frame, metres). Costs and scores delegate to
+``trifinger_simulation.tasks.move_cube_on_trajectory`` so the figures are the
+official ones::
+
+    cost(t)  = (‖p_xy − g_xy‖ / 0.39 + |p_z − g_z| / 0.1) / 2
+    score    = −Σ_t cost(t)        (p from the camera's filtered_object_pose)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.official import mct
+
+OfficialTrajectory = list[tuple[int, list[float]]]
+
+
+class InvalidTrajectoryError(ValueError):
+    """A goal trajectory that cannot be used; the message names the step and reason."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A validated goal trajectory.
+
+    Attributes:
+        start_steps: step index from which each goal is active, strictly increasing,
+            the first is 0.
+        goals_world_m: goal positions in the world frame [m], shape (n, 3).
+    """
+
+    start_steps: np.ndarray
+    goals_world_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.start_steps.setflags(write=False)
+        self.goals_world_m.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self.start_steps)
+
+    def goal_index(self, t: int) -> int:
+        """Index of the goal active at step ``t``."""
+        return int(np.searchsorted(self.start_steps, t, side="right")) - 1
+
+    def active_goal(self, t: int) -> np.ndarray:
+        """Goal position [m] active at step ``t``."""
+        return self.goals_world_m[self.goal_index(t)]
+
+    def next_switch_step(self, t: int) -> int | None:
+        """First step after ``t`` at which the goal changes, or None."""
+        i = self.goal_index(t) + 1
+        return int(self.start_steps[i]) if i < len(self) else None
+
+    def to_official(self) -> OfficialTrajectory:
+        """The ``[(t, [x, y, z]), ...]`` form used by ``trifinger_simulation``."""
+        return [
+            (int(t), [float(v) for v in g])
+            for t, g in zip(self.start_steps, self.goals_world_m, strict=True)
+        ]
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_official())
+
+
+def _as_number(value: object, step: int, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InvalidTrajectoryError(f"step {step}: {what} is not a number: {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise InvalidTrajectoryError(f"step {step}: {what} is not finite: {value!r}")
+    return number
+
+
+def parse_trajectory(data: object) -> Trajectory:
+    """Validate decoded JSON (a list of ``[t, [x, y, z]]``, or ``{"goal": [...]}``).
+
+    Raises:
+        InvalidTrajectoryError: naming the step index and the reason.
+    """
+    if isinstance(data, dict):
+        if "goal" not in data:
+            raise InvalidTrajectoryError('trajectory object has no "goal" entry')
+        data = data["goal"]
+    if not isinstance(data, (list, tuple)):
+        raise InvalidTrajectoryError(
+            f"trajectory must be a list of [t, [x, y, z]], got {type(data).__name__}"
+        )
+    if len(data) == 0:
+        raise InvalidTrajectoryError("trajectory is empty")
+
+    steps: list[int] = []
+    goals: list[list[float]] = []
+    for i, entry in enumerate(data):
+        if not isinstance(entry, (list, tuple)) or len(entry) != 2:
+            raise InvalidTrajectoryError(f"step {i}: expected [t, [x, y, z]], got {entry!r}")
+        t_raw, goal_raw = entry
+        t = _as_number(t_raw, i, "time")
+        if t != int(t) or t < 0:
+            raise InvalidTrajectoryError(
+                f"step {i}: time must be a whole step index, got {t_raw!r}"
+            )
+        if i == 0 and t != 0:
+            raise InvalidTrajectoryError(f"step 0: first time must be 0, got {t_raw!r}")
+        if steps and t <= steps[-1]:
+            raise InvalidTrajectoryError(
+                f"step {i}: time {int(t)} is not after the previous time {steps[-1]}"
+            )
+        if not isinstance(goal_raw, (list, tuple)) or len(goal_raw) != 3:
+            raise InvalidTrajectoryError(
+                f"step {i}: goal must be 3 numbers [x, y, z], got {goal_raw!r}"
+            )
+        goal = [_as_number(v, i, "goal coordinate") for v in goal_raw]
+        _check_goal_in_workspace(i, goal)
+        steps.append(int(t))
+        goals.append(goal)
+
+    return Trajectory(np.asarray(steps, dtype=np.int64), np.asarray(goals, dtype=float))
+
+
+def _check_goal_in_workspace(step: int, goal: Sequence[float]) -> None:
+    x, y, z = goal
+    r_xy = math.hypot(x, y)
+    if r_xy > robot.GOAL_MAX_XY_RADIUS_M:
+        raise InvalidTrajectoryError(
+            f"step {step}: goal {list(goal)} is outside the arena "
+            f"(xy distance {r_xy:.4f} m > {robot.GOAL_MAX_XY_RADIUS_M:.4f} m)"
+        )
+    if not robot.GOAL_MIN_HEIGHT_M <= z <= robot.GOAL_MAX_HEIGHT_M:
+        raise InvalidTrajectoryError(
+            f"step {step}: goal height {z} m is outside "
+            f"[{robot.GOAL_MIN_HEIGHT_M}, {robot.GOAL_MAX_HEIGHT_M}] m"
+        )
+
+
+def parse_trajectory_json(text: str) -> Trajectory:
+    """Parse and validate a JSON string."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InvalidTrajectoryError(f"trajectory is not valid JSON: {err}") from None
+    return parse_trajectory(data)
+
+
+def load_trajectory(source: str | Path) -> Trajectory:
+    """Load a trajectory from a file (plain list or ``goal.json``) or a JSON string.
+
+    An existing file path wins; anything else must be JSON text.
+    """
+    text = str(source)
+    path = Path(text)
+    if len(text) < 4096 and path.is_file():
+        try:
+            content = path.read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            raise InvalidTrajectoryError(f"cannot read trajectory file {path}: {err}") from None
+        return parse_trajectory_json(content)
+    if isinstance(source, Path) or text.lstrip()[:1] not in ("[", "{", '"'):
+        raise InvalidTrajectoryError(
+            f"trajectory is neither JSON text nor an existing file: {text!r}"
+        )
+    return parse_trajectory_json(text)
+
+
+def sample_trajectory(seed: int) -> Trajectory:
+    """The official random trajectory generator, seeded."""
+    mct.seed(int(seed))
+    return parse_trajectory([(int(t), [float(v) for v in g]) for t, g in mct.sample_goal()])
+
+
+def step_cost(trajectory: OfficialTrajectory, t: int, cube_pos_world: Sequence[float]) -> float:
+    """Official cost of step ``t`` (pass ``Trajectory.to_official()``, computed once)."""
+    return float(mct.evaluate_state(trajectory, t, cube_pos_world))
+
+
+def episode_score(trajectory: Trajectory, cube_pos_world: np.ndarray) -> float:
+    """Official score −Σ cost(t) of camera cube positions, shape (T, 3), step t = row t."""
+    official = trajectory.to_official()
+    return -sum(step_cost(official, t, p) for t, p in enumerate(cube_pos_world))
+
+
+def load_trajectory_set(path: str | Path) -> list[Trajectory]:
+    """Read a JSON file holding one trajectory or a list of trajectories."""
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidTrajectoryError(f"trajectory file not found: {path}")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise InvalidTrajectoryError(f"cannot read trajectories from {path}: {err}") from None
+    if isinstance(data, dict) or _looks_like_one_trajectory(data):
+        return [parse_trajectory(data)]
+    if not isinstance(data, list) or not data:
+        raise InvalidTrajectoryError(f"{path}: expected a trajectory or a non-empty list of them")
+    trajectories = []
+    for i, item in enumerate(data):
+        try:
+            trajectories.append(parse_trajectory(item))
+        except InvalidTrajectoryError as err:
+            raise InvalidTrajectoryError(f"{path}: trajectory {i}: {err}") from None
+    return trajectories
+
+
+def _looks_like_one_trajectory(data: object) -> bool:
+    """``[[t, [x, y, z]], ...]`` rather than ``[[[t, [x, y, z]], ...], ...]``."""
+    try:
+        first_time = data[0][0]
+    except (TypeError, IndexError, KeyError):
+        return False
+    return isinstance(first_time, (int, float))

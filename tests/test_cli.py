@@ -1,0 +1,127 @@
+"""Subprocess smoke tests of every console command, with tiny budgets."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+BAD = "[[0, [0, 0, 0.05]], [10, [0.5, 0, 0.05]]]"
+
+
+def run(*args, cwd=REPO):
+    return subprocess.run(list(args), cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+def cli(*args):
+    return run(str(BIN / "trifinger-hrl"), *args)
+
+
+def assert_bad_input(proc, needle):
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("trajectory", "needle"),
+    [
+        (BAD, "step 1: goal [0.5, 0.0, 0.05] is outside the arena"),
+        ("not json", "neither JSON text nor an existing file"),
+        ("[[0, [0, 0, 0.05]", "not valid JSON"),
+        ("[]", "trajectory is empty"),
+    ],
+)
+def test_evaluate_policy_rejects_bad_trajectory(tmp_path, trajectory, needle):
+    log = tmp_path / "log.p"
+    proc = run(sys.executable, "evaluate_policy.py", trajectory, str(log))
+    assert_bad_input(proc, needle)
+    assert not log.exists()
+
+
+def test_evaluate_policy_usage_and_missing_folder(tmp_path):
+    assert_bad_input(run(sys.executable, "evaluate_policy.py"), "usage")
+    proc = run(
+        sys.executable, "evaluate_policy.py", "[[0, [0, 0, 0.05]]]", str(tmp_path / "no" / "log.p")
+    )
+    assert_bad_input(proc, "does not exist")
+
+
+def test_demo_smoke(tmp_path):
+    out = tmp_path / "demo"
+    proc = cli("demo", "--steps", "1500", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    score_lines = [line for line in proc.stdout.splitlines() if line.startswith("score: ")]
+    assert len(score_lines) == 1 and float(score_lines[0].split()[1]) < 0
+    assert (out / "tracking.png").stat().st_size > 10_000
+    assert (out / "episode.mp4").stat().st_size > 1_000
+
+
+def test_evaluate_smoke(tmp_path):
+    out = tmp_path / "eval"
+    proc = cli(
+        "evaluate",
+        "--n",
+        "2",
+        "--steps",
+        "1500",
+        "--no-replay",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["summary"]["n"] == 2 and report["workers"] == 2
+    assert [e["seed"] for e in report["episodes"]] == [0, 1]
+    for episode in report["episodes"]:
+        assert (out / episode["action_log"]).is_file()
+        assert (out / episode["plot"]).is_file()
+        assert episode["replay_verified"] is None
+    assert "mean" in (out / "report.md").read_text()
+
+
+def test_evaluate_rejects_bad_input(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(BAD)
+    out = tmp_path / "out"
+    assert_bad_input(
+        cli("evaluate", "--trajectories", str(bad), "--out", str(out)), "outside the arena"
+    )
+    assert_bad_input(cli("evaluate", "--policy", "nope", "--out", str(out)), "known policies")
+    assert_bad_input(cli("evaluate", "--steps", "100", "--out", str(out)), "--no-replay")
+    assert not out.exists()
+
+
+def test_replay_command(tmp_path):
+    assert_bad_input(cli("replay", str(tmp_path / "none.p"), BAD), "outside the arena")
+    assert_bad_input(cli("replay", str(tmp_path / "none.p"), "[[0, [0, 0, 0.05]]]"), "not found")
+    env_out = tmp_path / "eval"
+    assert (
+        cli(
+            "evaluate", "--n", "1", "--steps", "300", "--no-replay", "--out", str(env_out)
+        ).returncode
+        == 0
+    )
+    trajectory_file = tmp_path / "t.json"
+    from trifinger_hrl.task import sample_trajectory
+
+    trajectory_file.write_text(sample_trajectory(0).to_json())
+    proc = cli("replay", str(env_out / "action_log_00.p"), str(trajectory_file))
+    assert proc.returncode == 1  # a 300-step log is not a valid official episode
+    assert "replay rejected" in proc.stderr
+
+
+def test_help_lists_commands():
+    proc = cli("--help")
+    assert proc.returncode == 0
+    for name in ("demo", "evaluate", "replay"):
+        assert name in proc.stdout
+    assert os.access(REPO / "evaluate_policy.py", os.X_OK)

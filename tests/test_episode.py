@@ -1,0 +1,92 @@
+"""Short episodes through the public interface, and the replay check."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+import trifinger_hrl
+from trifinger_hrl import robot
+from trifinger_hrl.evaluation.episode import command_exceeds_limits, run_episode
+from trifinger_hrl.evaluation.replay import replay_log
+from trifinger_hrl.official import mct
+from trifinger_hrl.planner.policies import UnknownPolicyError
+
+STEPS = 2000
+
+
+def test_unknown_policy_lists_known_names():
+    with pytest.raises(UnknownPolicyError, match="known policies: default, hold"):
+        trifinger_hrl.load_policy("magic")
+
+
+def test_default_is_hold_for_now():
+    assert type(trifinger_hrl.load_policy("default")).__name__ == "HoldPolicy"
+
+
+def test_public_interface_loop(trajectory):
+    """The loop of DESIGN.md, written as a user would, with the hold policy."""
+    platform = trifinger_hrl.make_platform("sim")
+    policy = trifinger_hrl.load_policy("default")
+    policy.reset(trajectory.to_official())
+    action = trifinger_hrl.to_platform_action(platform, trifinger_hrl.JointCommand.hold())
+    for _ in range(STEPS):
+        t = platform.append_desired_action(action)
+        command = policy.act(
+            t, platform.get_robot_observation(t), platform.get_camera_observation(t)
+        )
+        assert isinstance(command, trifinger_hrl.JointCommand)
+        action = trifinger_hrl.to_platform_action(platform, command)
+    final = platform.get_robot_observation(t).position
+    np.testing.assert_allclose(final, robot.JOINT_POS_DEFAULT_RAD, atol=0.02)
+
+
+def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, monkeypatch):
+    platform = trifinger_hrl.make_platform("sim")
+    result = run_episode(trifinger_hrl.load_policy("hold"), trajectory, platform, n_steps=STEPS)
+    log_path = tmp_path / "log.p"
+    platform.store_action_log(str(log_path))
+
+    official = trajectory.to_official()
+    expected = -sum(
+        mct.evaluate_state(official, t, p) for t, p in enumerate(result.trace.cube_pos_world_m)
+    )
+    assert result.score == pytest.approx(expected, rel=1e-12)
+    assert result.steps == STEPS and result.commands_over_limits == 0
+    # the cube stays where it started: holding does nothing
+    np.testing.assert_allclose(
+        result.trace.cube_pos_world_m[-1], robot.INITIAL_CUBE_POS_WORLD, atol=3e-3
+    )
+
+    # The official replay demands a full episode; shorten it for the test only.
+    monkeypatch.setattr(mct, "EPISODE_LENGTH", STEPS)
+    replay = replay_log(log_path, trajectory)
+    assert replay.verified, replay.message
+    assert replay.score == result.score  # bit-for-bit the same simulation
+
+    with open(log_path, "rb") as fh:
+        log = pickle.load(fh)
+    log["actions"][STEPS // 2]["action"].torque[0] = 0.3  # tamper with one step
+    tampered = tmp_path / "tampered.p"
+    with open(tampered, "wb") as fh:
+        pickle.dump(log, fh)
+    rejected = replay_log(tampered, trajectory)
+    assert not rejected.verified and rejected.score is None
+    assert "does not match" in rejected.message
+
+
+def test_replay_rejects_short_log_without_patch(trajectory, tmp_path):
+    platform = trifinger_hrl.make_platform("sim")
+    run_episode(trifinger_hrl.load_policy("hold"), trajectory, platform, n_steps=50)
+    platform.store_action_log(str(tmp_path / "short.p"))
+    result = replay_log(tmp_path / "short.p", trajectory)
+    assert not result.verified
+    assert "episode length" in result.message
+
+
+def test_limit_counter():
+    assert not command_exceeds_limits(trifinger_hrl.JointCommand.hold())
+    assert command_exceeds_limits(trifinger_hrl.JointCommand(torque=np.full(9, 0.5)))
+    assert command_exceeds_limits(
+        trifinger_hrl.JointCommand(torque=np.zeros(9), position=np.full(9, -3.0))
+    )
