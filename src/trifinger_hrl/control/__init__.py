@@ -1,0 +1,1 @@
+"""Classical control: trajectories, kinematics and dynamics, joint control, grasp forces."""

@@ -1,0 +1,72 @@
+"""Cube position between camera frames.
+
+The camera pose arrives at 10 Hz and ``CAMERA_DELAY_STEPS`` late. While the cube
+is held, it moves rigidly with the fingertips, so::
+
+    p̂(t) = c(t) + o,     c = mean of the three fingertip positions (1 kHz)
+
+where the offset ``o`` is re-measured at each new frame against the fingertip
+centroid at the frame's capture step: ``o ← o + α (p_cam − c(t − delay) − o)``.
+When the cube is not held the estimate is the latest camera position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+
+
+@dataclass(frozen=True)
+class CubeEstimateConfig:
+    offset_gain: float = 0.5  # α, per camera frame
+    delay_steps: int = robot.CAMERA_DELAY_STEPS
+
+
+class CubeStateEstimator:
+    def __init__(self, config: CubeEstimateConfig = CubeEstimateConfig()) -> None:
+        self.config = config
+        self._history = np.zeros((config.delay_steps + 1, 3))  # ring buffer of tip centroids
+        self._offset: np.ndarray | None = None
+        self._last_camera_pos: np.ndarray | None = None
+        self._last_timestamp: float | None = None
+        self.new_frame = False  # set on ticks where a new camera frame arrived
+
+    def reset(self) -> None:
+        self._offset = None
+        self._last_camera_pos = None
+        self._last_timestamp = None
+
+    @property
+    def camera_position(self) -> np.ndarray | None:
+        """Latest (delayed) camera position [m]."""
+        return self._last_camera_pos
+
+    def update(
+        self,
+        t: int,
+        camera_pos_world: np.ndarray,
+        camera_timestamp: float,
+        tip_pos_world: np.ndarray,
+        held: bool,
+    ) -> np.ndarray:
+        """Estimate of the cube position at step ``t`` [m]."""
+        centroid = tip_pos_world.mean(axis=0)
+        self._history[t % len(self._history)] = centroid
+        self.new_frame = camera_timestamp != self._last_timestamp
+        if self.new_frame:
+            self._last_timestamp = camera_timestamp
+            self._last_camera_pos = np.array(camera_pos_world, dtype=float)
+        if not held:
+            self._offset = None
+            return self._last_camera_pos
+        if self.new_frame or self._offset is None:
+            captured = self._history[(t - self.config.delay_steps) % len(self._history)]
+            measured = self._last_camera_pos - captured
+            if self._offset is None:
+                self._offset = measured
+            else:
+                self._offset = self._offset + self.config.offset_gain * (measured - self._offset)
+        return centroid + self._offset

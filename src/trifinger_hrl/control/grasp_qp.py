@@ -1,0 +1,120 @@
+"""Fingertip forces that produce a desired cube wrench: a small QP (daqp via qpsolvers).
+
+With contact points ``p_i`` (world), the cube centre ``c`` and the force ``f_i``
+that finger ``i`` applies to the cube, the wrench on the cube is ``w = G f`` with
+the grasp matrix ``G = [[I, I, I], [[p_1 − c]×, [p_2 − c]×, [p_3 − c]×]]`` (6×9).
+The QP is::
+
+    minimise    ‖G f − w‖² + ε ‖f‖²
+    subject to  f_i·n_i ≥ f_min                       (press, never pull)
+                f_i·n_i ≤ f_max
+                |f_i·t_ik| ≤ μ f_i·n_i,  k = 1, 2     (friction pyramid)
+
+where ``n_i`` is the inward contact normal. The constraints are always feasible,
+so the QP always returns forces; ``feasible`` says whether ``G f = w`` was met.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix: ``skew(a) @ b == a × b``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+_FORCE_ROWS = np.hstack([np.eye(3)] * 3)
+
+
+def grasp_matrix(contact_points_world: np.ndarray, cube_center_world: np.ndarray) -> np.ndarray:
+    """6×9 map from stacked contact forces [N] to the cube wrench [N, N·m] about its centre."""
+    r = np.asarray(contact_points_world) - cube_center_world  # lever arms, (3, 3)
+    zero = np.zeros(3)
+    torque_rows = np.array(
+        [
+            [zero, -r[:, 2], r[:, 1]],
+            [r[:, 2], zero, -r[:, 0]],
+            [-r[:, 1], r[:, 0], zero],
+        ]
+    )  # [row, column-in-block, finger]
+    return np.vstack([_FORCE_ROWS, torque_rows.transpose(0, 2, 1).reshape(3, 9)])
+
+
+def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = np.cross(normal, helper)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(normal, t1)
+
+
+@dataclass(frozen=True)
+class GraspQPConfig:
+    friction_coefficient: float = 0.4  # μ used in the pyramid (PyBullet tip–cube μ is 0.5)
+    min_normal_force_N: float = 1.0
+    max_normal_force_N: float = 4.0
+    regularisation: float = 1e-8  # ε, picks the smallest forces among exact solutions
+    wrench_tolerance: float = 1e-6  # ‖G f − w‖ below this counts as met
+
+
+@dataclass(frozen=True)
+class GraspForces:
+    forces_world_N: np.ndarray  # (3, 3): row i is the force finger i applies to the cube
+    residual: float  # ‖G f − w‖
+    feasible: bool  # the wrench was met within tolerance
+
+
+class GraspForceQP:
+    """Solves the grasp-force QP; the friction constraints are cached per set of normals."""
+
+    def __init__(self, config: GraspQPConfig = GraspQPConfig()) -> None:
+        self.config = config
+        self._cached_normals: np.ndarray | None = None
+        self._cached_constraints: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _constraints_for(self, inward_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._cached_normals is None or not np.array_equal(self._cached_normals, inward_normals):
+            self._cached_normals = np.array(inward_normals, dtype=float)
+            self._cached_constraints = self.constraints(self._cached_normals)
+        return self._cached_constraints
+
+    def constraints(self, inward_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Linear inequalities ``A f ≤ b`` of the friction pyramids and normal bounds."""
+        cfg = self.config
+        rows, bounds = [], []
+        for i, normal in enumerate(inward_normals):
+            t1, t2 = _tangents(normal)
+            block = np.zeros((6, 9))
+            sl = slice(3 * i, 3 * i + 3)
+            block[0, sl] = -normal
+            block[1, sl] = normal
+            block[2, sl] = t1 - cfg.friction_coefficient * normal
+            block[3, sl] = -t1 - cfg.friction_coefficient * normal
+            block[4, sl] = t2 - cfg.friction_coefficient * normal
+            block[5, sl] = -t2 - cfg.friction_coefficient * normal
+            rows.append(block)
+            bounds.append([-cfg.min_normal_force_N, cfg.max_normal_force_N, 0, 0, 0, 0])
+        return np.vstack(rows), np.concatenate(bounds).astype(float)
+
+    def solve(
+        self,
+        contact_points_world: np.ndarray,
+        inward_normals: np.ndarray,
+        cube_center_world: np.ndarray,
+        desired_wrench: np.ndarray,
+    ) -> GraspForces:
+        """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility."""
+        grasp = grasp_matrix(contact_points_world, cube_center_world)
+        hessian = grasp.T @ grasp + self.config.regularisation * np.eye(9)
+        gradient = -grasp.T @ np.asarray(desired_wrench, dtype=float)
+        a_ineq, b_ineq = self._constraints_for(inward_normals)
+        forces = qpsolvers.solve_qp(hessian, gradient, a_ineq, b_ineq, solver="daqp")
+        if forces is None:  # numerical failure: fall back to pure squeezing
+            forces = (inward_normals * self.config.min_normal_force_N).ravel()
+        residual = float(np.linalg.norm(grasp @ forces - desired_wrench))
+        return GraspForces(
+            forces.reshape(3, 3), residual, residual <= self.config.wrench_tolerance
+        )

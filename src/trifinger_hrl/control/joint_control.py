@@ -1,0 +1,69 @@
+"""Joint-torque laws, always clipped to ``trifingerpro_limits``.
+
+Task space (per finger ``i``, PD plus feed-forward force plus gravity)::
+
+    τ_i = J_iᵀ (Kp (x_ref − x) + Kd (ẋ_ref − ẋ) + f_i) + g_i(q),   ẋ = J_i q̇_i
+
+Joint space (computed torque)::
+
+    τ = RNEA(q, q̇, q̈_ref + Kp (q_ref − q) + Kd (q̇_ref − q̇))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.control.kinematics import TriFingerKinematics
+
+
+@dataclass(frozen=True)
+class TipImpedanceGains:
+    stiffness_N_per_m: float = 250.0
+    damping_Ns_per_m: float = 4.0
+
+
+def clip_torque(torque_Nm: np.ndarray) -> np.ndarray:
+    return np.clip(torque_Nm, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM)
+
+
+def tip_velocities(jacobians: np.ndarray, dq_radps: np.ndarray) -> np.ndarray:
+    """Fingertip velocities [m/s], (3, 3), from the (3, 3, 3) block Jacobians."""
+    return np.einsum("fij,fj->fi", jacobians, dq_radps.reshape(3, 3))
+
+
+def task_space_torque(
+    jacobians: np.ndarray,
+    tip_pos_world: np.ndarray,
+    tip_vel_world: np.ndarray,
+    tip_pos_ref: np.ndarray,
+    tip_vel_ref: np.ndarray,
+    tip_force_ff_N: np.ndarray,
+    gravity_Nm: np.ndarray,
+    gains: TipImpedanceGains,
+) -> np.ndarray:
+    """Joint torques [N·m] (9,) of the task-space law above, clipped to the limits."""
+    force = (
+        gains.stiffness_N_per_m * (tip_pos_ref - tip_pos_world)
+        + gains.damping_Ns_per_m * (tip_vel_ref - tip_vel_world)
+        + tip_force_ff_N
+    )
+    torque = np.einsum("fij,fi->fj", jacobians, force).ravel() + gravity_Nm
+    return clip_torque(torque)
+
+
+def computed_torque(
+    kinematics: TriFingerKinematics,
+    q_rad: np.ndarray,
+    dq_radps: np.ndarray,
+    q_ref_rad: np.ndarray,
+    dq_ref_radps: np.ndarray,
+    ddq_ref_radps2: np.ndarray,
+    kp_per_s2: float = 400.0,
+    kd_per_s: float = 40.0,
+) -> np.ndarray:
+    """Joint-space computed torque [N·m] (9,), clipped to the limits."""
+    ddq = ddq_ref_radps2 + kp_per_s2 * (q_ref_rad - q_rad) + kd_per_s * (dq_ref_radps - dq_radps)
+    return clip_torque(kinematics.rnea(q_rad, dq_radps, ddq))

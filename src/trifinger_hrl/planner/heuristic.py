@@ -1,0 +1,32 @@
+"""The paper's TP baseline: fixed, hand-chosen contacts (face centres), classical carry."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trifinger_hrl.geometry import Contacts
+from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+from trifinger_hrl.planner.policies import Policy
+from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, SkillConfig
+
+HEURISTIC_ACTION = np.zeros(ACTION_DIM)  # every finger at the centre of its home face
+
+
+def heuristic_contacts(view: CubeView) -> Contacts:
+    return contacts_from_action(HEURISTIC_ACTION, view.yaw_rad)
+
+
+class HeuristicPolicy(Policy):
+    name = "heuristic"
+
+    def __init__(self, config: SkillConfig = SkillConfig()) -> None:
+        super().__init__()
+        self.skills = GraspAndCarry(heuristic_contacts, config)
+
+    def reset(self, trajectory) -> None:
+        super().reset(trajectory)
+        self.skills.reset(self.trajectory)
+
+    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
+        return self.skills.step(t, robot_observation, camera_observation)

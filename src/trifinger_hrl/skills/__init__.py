@@ -1,0 +1,1 @@
+"""Skills: approach, grasp, carry and recover, as one state machine."""

@@ -1,0 +1,271 @@
+"""Grasp and carry: one state machine that returns a ``JointCommand`` every tick.
+
+Phases::
+
+    APPROACH ──► GRASP ──► CARRY ──(drop or lost contact)──► RELEASE ──► APPROACH
+
+- APPROACH: each fingertip follows quintic legs through three key points, all
+  outside the cube: above the pre-contact point, the pre-contact point
+  (``clearance`` out from the face), then the contact itself, pressed
+  ``squeeze_depth`` into the face.
+- GRASP: hold the contact targets and ramp the squeezing force in.
+- CARRY: the cube reference follows the ``CarryPlan``; fingertip targets are the
+  reference plus the grasp's fixed offsets, plus an integral correction of the
+  estimated cube error. Grasp forces come from the QP for the wrench
+  ``m (a_ref + g)``. ``carry_mode`` picks how the targets are tracked:
+  ``"force"`` (task-space impedance + QP forces + gravity) or ``"position"``
+  (IK to joint targets for the platform PD, with the same feed-forward torques).
+- RELEASE: fingertips back off up and out; once the cube is still, APPROACH again
+  with new contacts from the planner.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.control.cube_estimate import CubeStateEstimator
+from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig
+from trifinger_hrl.control.joint_control import (
+    TipImpedanceGains,
+    clip_torque,
+    task_space_torque,
+    tip_velocities,
+)
+from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.control.quintic import QuinticPath
+from trifinger_hrl.geometry import Contacts, cube_working_rotation, reduced_yaw
+from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming
+from trifinger_hrl.task import Trajectory
+
+GRAVITY_MPS2 = np.array([0.0, 0.0, 9.81])
+CARRY_MODES = ("force", "position")
+
+
+class Phase(enum.Enum):
+    APPROACH = "approach"
+    GRASP = "grasp"
+    CARRY = "carry"
+    RELEASE = "release"
+
+
+@dataclass(frozen=True)
+class CubeView:
+    """What the contact planner is told when it must choose contacts."""
+
+    t: int
+    position_world_m: np.ndarray
+    yaw_rad: float  # reduced modulo 90°
+    goal_world_m: np.ndarray
+
+
+ContactChooser = Callable[[CubeView], Contacts]
+
+
+@dataclass(frozen=True)
+class SkillConfig:
+    carry_mode: str = "force"
+    tip_radius_m: float = 0.0095  # fingertip sphere radius
+    clearance_m: float = 0.025  # pre-contact distance out from the face
+    above_m: float = 0.04  # first key point this much above the pre-contact point
+    squeeze_depth_m: float = 0.004  # contact target this far inside the face
+    approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
+    grasp_s: float = 0.3
+    release_s: float = 0.5
+    still_tolerance_m: float = 0.001  # cube is still: two frames this close
+    lost_contact_m: float = 0.025  # estimated cube slipped this far from the fingertips
+    integral_gain_per_s: float = 1.5  # cube-error integral in the fingertip targets
+    integral_limit_m: float = 0.02
+    timing: CarryTiming = field(default_factory=CarryTiming)
+    gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
+    qp: GraspQPConfig = field(default_factory=GraspQPConfig)
+
+    def __post_init__(self) -> None:
+        if self.carry_mode not in CARRY_MODES:
+            raise ValueError(f"carry_mode must be one of {CARRY_MODES}, got {self.carry_mode!r}")
+
+
+@dataclass
+class _Grasp:
+    """Geometry of the current grasp, fixed from APPROACH to the end of CARRY."""
+
+    cube_pos_world: np.ndarray  # where the cube was when the contacts were chosen
+    tip_offsets_world: np.ndarray  # fingertip targets minus cube centre, (3, 3)
+    inward_normals_world: np.ndarray  # (3, 3)
+    legs: list[QuinticPath]
+    camera_offset_at_grasp: np.ndarray | None = None
+
+
+class GraspAndCarry:
+    def __init__(
+        self,
+        choose_contacts: ContactChooser,
+        config: SkillConfig = SkillConfig(),
+        kinematics: TriFingerKinematics | None = None,
+    ) -> None:
+        self.config = config
+        self.choose_contacts = choose_contacts
+        self.kinematics = kinematics or TriFingerKinematics()
+        self.qp = GraspForceQP(config.qp)
+        self.estimator = CubeStateEstimator()
+        self.trajectory: Trajectory | None = None
+        self.drops = 0
+
+    # -- episode ------------------------------------------------------------------
+    def reset(self, trajectory: Trajectory) -> None:
+        self.trajectory = trajectory
+        self.estimator.reset()
+        self.phase = Phase.APPROACH
+        self.phase_start_s = 0.0
+        self.drops = 0
+        self._grasp: _Grasp | None = None
+        self._plan: CarryPlan | None = None
+        self._release: QuinticPath | None = None
+        self._integral = np.zeros(3)
+        self._q_ik: np.ndarray | None = None
+        self._previous_frame_pos: np.ndarray | None = None
+        self._cube_still = False
+
+    def step(self, t: int, robot_observation, camera_observation) -> JointCommand:
+        """Command for the next tick from the observations of step ``t``."""
+        time_s = t * robot.CONTROL_DT_S
+        q = np.asarray(robot_observation.position, dtype=float)
+        dq = np.asarray(robot_observation.velocity, dtype=float)
+        tips, jacobians = self.kinematics.tips_and_jacobians(q)
+        tip_vel = tip_velocities(jacobians, dq)
+        gravity = self.kinematics.gravity(q)
+        pose = camera_observation.filtered_object_pose
+        held = self.phase is Phase.CARRY
+        cube_est = self.estimator.update(
+            t, pose.position, camera_observation.cameras[0].timestamp, tips, held
+        )
+        if self.estimator.new_frame:
+            self._track_stillness()
+
+        if self.phase is Phase.APPROACH and self._grasp is None:
+            self._start_approach(t, time_s, tips, pose)
+        if self.phase is Phase.APPROACH and self._grasp.legs[-1].done(time_s):
+            self._enter(Phase.GRASP, time_s)
+        if self.phase is Phase.GRASP and time_s - self.phase_start_s >= self.config.grasp_s:
+            self._start_carry(time_s, cube_est)
+        if self.phase is Phase.CARRY and self._contact_lost():
+            self._start_release(time_s, tips)
+        if self.phase is Phase.RELEASE and self._release.done(time_s) and self._cube_still:
+            self._grasp = None
+            self._enter(Phase.APPROACH, time_s)
+            self._start_approach(t, time_s, tips, pose)
+
+        if self.phase is Phase.CARRY:
+            return self._carry_command(time_s, q, tips, tip_vel, jacobians, gravity, cube_est)
+        ref, vel_ref = self._free_tip_reference(time_s)
+        squeeze = self._squeeze_force(time_s)
+        torque = task_space_torque(
+            jacobians, tips, tip_vel, ref, vel_ref, squeeze, gravity, self.config.gains
+        )
+        return JointCommand(torque=torque)
+
+    # -- phases -----------------------------------------------------------------------
+    def _enter(self, phase: Phase, time_s: float) -> None:
+        self.phase = phase
+        self.phase_start_s = time_s
+
+    def _start_approach(self, t: int, time_s: float, tips: np.ndarray, pose) -> None:
+        cfg = self.config
+        cube_pos = np.array(pose.position, dtype=float)
+        yaw = reduced_yaw(np.asarray(pose.orientation, dtype=float))
+        contacts = self.choose_contacts(
+            CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t))
+        )
+        world_from_cube = cube_working_rotation(np.asarray(pose.orientation, dtype=float))
+        points, outward = contacts.in_world(cube_pos, world_from_cube)
+        touch = points + outward * (cfg.tip_radius_m - cfg.squeeze_depth_m)
+        pre = points + outward * (cfg.tip_radius_m + cfg.clearance_m)
+        above = pre + np.array([0.0, 0.0, cfg.above_m])
+        legs, start, begin = [], tips, time_s
+        for target, duration in zip((above, pre, touch), cfg.approach_leg_s, strict=True):
+            legs.append(QuinticPath(start, target, duration, begin))
+            start, begin = target, begin + duration
+        self._grasp = _Grasp(cube_pos, touch - cube_pos, -outward, legs)
+
+    def _start_carry(self, time_s: float, cube_est: np.ndarray) -> None:
+        self._enter(Phase.CARRY, time_s)
+        start = self._grasp.cube_pos_world
+        self._plan = CarryPlan(self.trajectory, time_s, start, self.config.timing)
+        self._integral = np.zeros(3)
+        self._q_ik = None
+
+    def _start_release(self, time_s: float, tips: np.ndarray) -> None:
+        self.drops += 1
+        away = tips - tips.mean(axis=0)
+        away[:, 2] = 0.0
+        away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
+        target = tips + 0.04 * away + np.array([0.0, 0.0, 0.05])
+        self._release = QuinticPath(tips, target, self.config.release_s, time_s)
+        self._grasp = None
+        self._cube_still = False
+        self._enter(Phase.RELEASE, time_s)
+
+    # -- helpers -----------------------------------------------------------------------
+    def _track_stillness(self) -> None:
+        position = self.estimator.camera_position
+        if self._previous_frame_pos is not None:
+            moved = np.linalg.norm(position - self._previous_frame_pos)
+            self._cube_still = bool(moved < self.config.still_tolerance_m)
+        self._previous_frame_pos = position
+
+    def _contact_lost(self) -> bool:
+        """The camera says the cube moved away from where the fingertips hold it."""
+        offset = self.estimator._offset
+        if offset is None:
+            return False
+        if self._grasp.camera_offset_at_grasp is None:
+            self._grasp.camera_offset_at_grasp = offset.copy()
+            return False
+        slip = np.linalg.norm(offset - self._grasp.camera_offset_at_grasp)
+        return bool(slip > self.config.lost_contact_m)
+
+    def _free_tip_reference(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.phase is Phase.RELEASE:
+            pos, vel, _ = self._release.evaluate(time_s)
+            return pos, vel
+        for leg in self._grasp.legs:
+            if not leg.done(time_s) or leg is self._grasp.legs[-1]:
+                pos, vel, _ = leg.evaluate(time_s)
+                return pos, vel
+        raise AssertionError("unreachable: the last leg always returns")
+
+    def _squeeze_force(self, time_s: float) -> np.ndarray:
+        if self.phase is not Phase.GRASP:
+            return np.zeros((3, 3))
+        ramp = min(1.0, (time_s - self.phase_start_s) / self.config.grasp_s)
+        return self._grasp.inward_normals_world * (ramp * self.config.qp.min_normal_force_N)
+
+    def _carry_command(self, time_s, q, tips, tip_vel, jacobians, gravity, cube_est) -> JointCommand:
+        cfg = self.config
+        ref_pos, ref_vel, ref_acc = self._plan.evaluate(time_s)
+        error = ref_pos - cube_est
+        self._integral = np.clip(
+            self._integral + cfg.integral_gain_per_s * error * robot.CONTROL_DT_S,
+            -cfg.integral_limit_m,
+            cfg.integral_limit_m,
+        )
+        cube_cmd = ref_pos + self._integral
+        tip_ref = cube_cmd + self._grasp.tip_offsets_world
+        contacts = cube_est + self._grasp.tip_offsets_world
+        wrench = np.concatenate([robot.CUBE_MASS_KG * (ref_acc + GRAVITY_MPS2), np.zeros(3)])
+        forces = self.qp.solve(contacts, self._grasp.inward_normals_world, cube_est, wrench)
+        tip_vel_ref = np.broadcast_to(ref_vel, (3, 3))
+        if cfg.carry_mode == "force":
+            torque = task_space_torque(
+                jacobians, tips, tip_vel, tip_ref, tip_vel_ref, forces.forces_world_N, gravity, cfg.gains
+            )
+            return JointCommand(torque=torque)
+        ik = self.kinematics.inverse_kinematics(tip_ref, q if self._q_ik is None else self._q_ik)
+        self._q_ik = ik.q_rad
+        feed_forward = np.einsum("fij,fi->fj", jacobians, forces.forces_world_N).ravel() + gravity
+        return JointCommand(torque=clip_torque(feed_forward), position=ik.q_rad)
