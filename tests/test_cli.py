@@ -119,9 +119,25 @@ def test_replay_command(tmp_path):
     assert "replay rejected" in proc.stderr
 
 
+def test_bench_prints_both_timings():
+    proc = cli("bench", "--ticks", "300")
+    assert proc.returncode == 0, proc.stderr
+    assert "policy tick" in proc.stdout and "simulator step" in proc.stdout
+    ratio = float(proc.stdout.strip().splitlines()[-1].split()[-1])
+    assert ratio > 0
+    assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")
+
+
+def test_figures_are_written(tmp_path):
+    proc = cli("figures", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    for name in ("quintic.png", "contacts.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
 def test_help_lists_commands():
     proc = cli("--help")
     assert proc.returncode == 0
-    for name in ("demo", "evaluate", "replay"):
+    for name in ("demo", "evaluate", "replay", "bench", "figures"):
         assert name in proc.stdout
     assert os.access(REPO / "evaluate_policy.py", os.X_OK)

@@ -16,18 +16,22 @@ STEPS = 2000
 
 
 def test_unknown_policy_lists_known_names():
-    with pytest.raises(UnknownPolicyError, match="known policies: default, hold"):
+    message = "known policies: default, heuristic, heuristic-force, heuristic-position, hold"
+    with pytest.raises(UnknownPolicyError, match=message):
         trifinger_hrl.load_policy("magic")
 
 
-def test_default_is_hold_for_now():
-    assert type(trifinger_hrl.load_policy("default")).__name__ == "HoldPolicy"
+def test_default_is_the_heuristic_in_position_mode():
+    policy = trifinger_hrl.load_policy("default")
+    assert type(policy).__name__ == "HeuristicPolicy"
+    assert policy.skills.config.carry_mode == "position"
+    assert type(trifinger_hrl.load_policy("hold")).__name__ == "HoldPolicy"
 
 
 def test_public_interface_loop(trajectory):
     """The loop of DESIGN.md, written as a user would, with the hold policy."""
     platform = trifinger_hrl.make_platform("sim")
-    policy = trifinger_hrl.load_policy("default")
+    policy = trifinger_hrl.load_policy("hold")
     policy.reset(trajectory.to_official())
     action = trifinger_hrl.to_platform_action(platform, trifinger_hrl.JointCommand.hold())
     for _ in range(STEPS):

@@ -1,4 +1,4 @@
-"""``trifinger-hrl``: demo | evaluate | replay.
+"""``trifinger-hrl``: demo | evaluate | replay | bench | figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -105,6 +105,28 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.bench import bench_policy
+    from trifinger_hrl.task import sample_trajectory
+
+    if args.ticks < 100:
+        raise CliInputError(f"--ticks must be at least 100, got {args.ticks}")
+    load_policy(args.policy)
+    result = bench_policy(args.policy, sample_trajectory(args.seed), args.ticks)
+    print(result.table())
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.figures import plot_contacts, plot_quintic
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"quintic:  {plot_quintic(out / 'quintic.png')}")
+    print(f"contacts: {plot_contacts(out / 'contacts.png')}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="trifinger-hrl", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -134,6 +156,15 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("log", help="action log written by store_action_log")
     rp.add_argument("trajectory", help="trajectory: JSON string or file")
     rp.set_defaults(func=cmd_replay)
+    bench = sub.add_parser("bench", help="policy time per tick beside the simulator step")
+    bench.add_argument("--policy", default="default", help=f"one of: {policies}")
+    bench.add_argument("--ticks", type=int, default=20000, help="ticks to time (default 20000)")
+    bench.add_argument("--seed", type=int, default=0, help="trajectory seed (default 0)")
+    bench.set_defaults(func=cmd_bench)
+
+    figures = sub.add_parser("figures", help="quintic and contact-space figures")
+    figures.add_argument("--out", default="figures", help="output folder (default figures/)")
+    figures.set_defaults(func=cmd_figures)
     return parser
 
 

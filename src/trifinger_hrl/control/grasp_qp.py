@@ -5,12 +5,13 @@ that finger ``i`` applies to the cube, the wrench on the cube is ``w = G f`` wit
 the grasp matrix ``G = [[I, I, I], [[p_1 − c]×, [p_2 − c]×, [p_3 − c]×]]`` (6×9).
 The QP is::
 
-    minimise    ‖G f − w‖² + ε ‖f‖²
+    minimise    ‖W (G f − w)‖² + ε ‖f‖²     W = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ)
     subject to  f_i·n_i ≥ f_min                       (press, never pull)
                 f_i·n_i ≤ f_max
                 |f_i·t_ik| ≤ μ f_i·n_i,  k = 1, 2     (friction pyramid)
 
-where ``n_i`` is the inward contact normal. The constraints are always feasible,
+where ``n_i`` is the inward contact normal and ``ℓ`` a lever length (half the cube
+width) that puts torque errors on the scale of force errors. The constraints are always feasible,
 so the QP always returns forces; ``feasible`` says whether ``G f = w`` was met.
 """
 
@@ -56,7 +57,8 @@ class GraspQPConfig:
     friction_coefficient: float = 0.4  # μ used in the pyramid (PyBullet tip–cube μ is 0.5)
     min_normal_force_N: float = 1.0
     max_normal_force_N: float = 4.0
-    regularisation: float = 1e-8  # ε, picks the smallest forces among exact solutions
+    regularisation: float = 1e-9  # ε, picks the smallest forces among exact solutions
+    lever_m: float = 0.0325  # ℓ
     wrench_tolerance: float = 1e-6  # ‖G f − w‖ below this counts as met
 
 
@@ -108,13 +110,16 @@ class GraspForceQP:
     ) -> GraspForces:
         """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility."""
         grasp = grasp_matrix(contact_points_world, cube_center_world)
-        hessian = grasp.T @ grasp + self.config.regularisation * np.eye(9)
-        gradient = -grasp.T @ np.asarray(desired_wrench, dtype=float)
+        desired_wrench = np.asarray(desired_wrench, dtype=float)
+        weighted = grasp.copy()
+        weighted[3:] /= self.config.lever_m
+        target = desired_wrench.copy()
+        target[3:] /= self.config.lever_m
+        hessian = weighted.T @ weighted + self.config.regularisation * np.eye(9)
+        gradient = -weighted.T @ target
         a_ineq, b_ineq = self._constraints_for(inward_normals)
         forces = qpsolvers.solve_qp(hessian, gradient, a_ineq, b_ineq, solver="daqp")
         if forces is None:  # numerical failure: fall back to pure squeezing
             forces = (inward_normals * self.config.min_normal_force_N).ravel()
         residual = float(np.linalg.norm(grasp @ forces - desired_wrench))
-        return GraspForces(
-            forces.reshape(3, 3), residual, residual <= self.config.wrench_tolerance
-        )
+        return GraspForces(forces.reshape(3, 3), residual, residual <= self.config.wrench_tolerance)

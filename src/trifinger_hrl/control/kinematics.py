@@ -93,7 +93,9 @@ class TriFingerKinematics:
         closest configuration found and reports ``success=False``.
         """
         targets = np.asarray(tip_targets_world, dtype=float).reshape(3, 3)
-        q = np.clip(np.array(q_init_rad, dtype=float), robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+        q = np.clip(
+            np.array(q_init_rad, dtype=float), robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD
+        )
         error = np.full(3, np.inf)
         for iteration in range(1, max_iterations + 1):
             tips, jacobians = self.tips_and_jacobians(q)

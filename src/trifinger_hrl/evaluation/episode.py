@@ -43,6 +43,7 @@ class EpisodeResult:
     steps: int
     wall_s: float  # wall-clock time of the loop [s]
     commands_over_limits: int  # commands that had to be clipped to trifingerpro_limits
+    drops: int  # cube drops or lost contacts the policy recovered from
     trace: EpisodeTrace
 
 
@@ -101,5 +102,6 @@ def run_episode(
         steps=n_steps,
         wall_s=wall_s,
         commands_over_limits=int(over_limits),
+        drops=policy.drops,
         trace=trace,
     )

@@ -63,6 +63,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         wall_s=result.wall_s,
         replay_wall_s=0.0 if replay is None else replay.wall_s,
         commands_over_limits=result.commands_over_limits,
+        drops=result.drops,
         action_log=log_path.name,
         plot=plot_path.name,
     )

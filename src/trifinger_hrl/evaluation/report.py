@@ -20,6 +20,7 @@ class EpisodeReport:
     wall_s: float  # the episode loop
     replay_wall_s: float
     commands_over_limits: int
+    drops: int
     action_log: str
     plot: str
 
@@ -63,9 +64,12 @@ class EvaluationReport:
             f"- episodes: {s.n}, workers: {self.workers}, wall time: {self.wall_s:.0f} s",
             f"- score: mean **{s.mean:.0f}**, median {s.median:.0f}, std {s.std:.0f}",
             f"- every action log verified by the official replay: {verified}",
+            f"- commands over the limits: {sum(e.commands_over_limits for e in self.episodes)}, "
+            f"drops: {sum(e.drops for e in self.episodes)}",
             "",
-            "| episode | seed | score | replay score | verified | over-limit commands | wall [s] |",
-            "|---:|---:|---:|---:|:---:|---:|---:|",
+            "| episode | seed | score | replay score | verified | over-limit commands | drops "
+            "| wall [s] |",
+            "|---:|---:|---:|---:|:---:|---:|---:|---:|",
         ]
         for e in self.episodes:
             replay = "" if e.replay_score is None else f"{e.replay_score:.0f}"
@@ -73,7 +77,7 @@ class EvaluationReport:
             seed = "" if e.seed is None else str(e.seed)
             lines.append(
                 f"| {e.index} | {seed} | {e.score:.0f} | {replay} | {ok} | "
-                f"{e.commands_over_limits} | {e.wall_s:.0f} |"
+                f"{e.commands_over_limits} | {e.drops} | {e.wall_s:.0f} |"
             )
         failed = [e for e in self.episodes if e.replay_verified is False]
         if failed:

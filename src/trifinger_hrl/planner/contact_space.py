@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+
 import numpy as np
 
 from trifinger_hrl import robot

@@ -20,13 +20,17 @@ def heuristic_contacts(view: CubeView) -> Contacts:
 class HeuristicPolicy(Policy):
     name = "heuristic"
 
-    def __init__(self, config: SkillConfig = SkillConfig()) -> None:
+    def __init__(self, config: SkillConfig | None = None) -> None:
         super().__init__()
-        self.skills = GraspAndCarry(heuristic_contacts, config)
+        self.skills = GraspAndCarry(heuristic_contacts, config or SkillConfig())
 
     def reset(self, trajectory) -> None:
         super().reset(trajectory)
         self.skills.reset(self.trajectory)
+
+    @property
+    def drops(self) -> int:
+        return self.skills.drops
 
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
         return self.skills.step(t, robot_observation, camera_observation)

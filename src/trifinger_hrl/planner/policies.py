@@ -31,6 +31,11 @@ class Policy(abc.ABC):
             trajectory if isinstance(trajectory, Trajectory) else parse_trajectory(trajectory)
         )
 
+    @property
+    def drops(self) -> int:
+        """How often the cube was dropped (or a contact lost) in this episode."""
+        return 0
+
     @abc.abstractmethod
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
         """Command for the next tick, from the observations of step ``t``."""
@@ -45,11 +50,24 @@ class HoldPolicy(Policy):
         return JointCommand.hold()
 
 
+def _heuristic(carry_mode: str) -> Callable[[], Policy]:
+    def make() -> Policy:
+        from trifinger_hrl.planner.heuristic import HeuristicPolicy
+        from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+
+        return HeuristicPolicy(SkillConfig(carry_mode=carry_mode))
+
+    return make
+
+
 _FACTORIES: dict[str, Callable[[], Policy]] = {
     "hold": HoldPolicy,
+    "heuristic-position": _heuristic("position"),
+    "heuristic-force": _heuristic("force"),
 }
 _ALIASES: dict[str, str] = {
-    "default": "hold",
+    "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
+    "default": "heuristic-position",
 }
 
 

@@ -49,7 +49,9 @@ class CarryPlan:
             previous, goal = trajectory.goals_world_m[k - 1], trajectory.goals_world_m[k]
             duration = segment_duration_s(previous, goal, timing)
             switch_s = trajectory.start_steps[k] * robot.CONTROL_DT_S
-            begin = max(switch_s - duration / 2 - timing.anticipation_s, self.segments[-1].end_time_s)
+            begin = max(
+                switch_s - duration / 2 - timing.anticipation_s, self.segments[-1].end_time_s
+            )
             self.segments.append(QuinticPath(previous, goal, duration, begin))
         self._current = 0
 

@@ -69,7 +69,7 @@ ContactChooser = Callable[[CubeView], Contacts]
 
 @dataclass(frozen=True)
 class SkillConfig:
-    carry_mode: str = "force"
+    carry_mode: str = "position"  # measured better than "force", see README
     tip_radius_m: float = 0.0095  # fingertip sphere radius
     clearance_m: float = 0.025  # pre-contact distance out from the face
     above_m: float = 0.04  # first key point this much above the pre-contact point
@@ -178,9 +178,7 @@ class GraspAndCarry:
         cfg = self.config
         cube_pos = np.array(pose.position, dtype=float)
         yaw = reduced_yaw(np.asarray(pose.orientation, dtype=float))
-        contacts = self.choose_contacts(
-            CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t))
-        )
+        contacts = self.choose_contacts(CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t)))
         world_from_cube = cube_working_rotation(np.asarray(pose.orientation, dtype=float))
         points, outward = contacts.in_world(cube_pos, world_from_cube)
         touch = points + outward * (cfg.tip_radius_m - cfg.squeeze_depth_m)
@@ -245,7 +243,9 @@ class GraspAndCarry:
         ramp = min(1.0, (time_s - self.phase_start_s) / self.config.grasp_s)
         return self._grasp.inward_normals_world * (ramp * self.config.qp.min_normal_force_N)
 
-    def _carry_command(self, time_s, q, tips, tip_vel, jacobians, gravity, cube_est) -> JointCommand:
+    def _carry_command(
+        self, time_s, q, tips, tip_vel, jacobians, gravity, cube_est
+    ) -> JointCommand:
         cfg = self.config
         ref_pos, ref_vel, ref_acc = self._plan.evaluate(time_s)
         error = ref_pos - cube_est
@@ -262,7 +262,14 @@ class GraspAndCarry:
         tip_vel_ref = np.broadcast_to(ref_vel, (3, 3))
         if cfg.carry_mode == "force":
             torque = task_space_torque(
-                jacobians, tips, tip_vel, tip_ref, tip_vel_ref, forces.forces_world_N, gravity, cfg.gains
+                jacobians,
+                tips,
+                tip_vel,
+                tip_ref,
+                tip_vel_ref,
+                forces.forces_world_N,
+                gravity,
+                cfg.gains,
             )
             return JointCommand(torque=torque)
         ik = self.kinematics.inverse_kinematics(tip_ref, q if self._q_ik is None else self._q_ik)

@@ -1,0 +1,208 @@
+"""Quintic paths, kinematics and dynamics, joint control and the grasp-force QP."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from trifinger_hrl import robot
+from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix, skew
+from trifinger_hrl.control.joint_control import (
+    TipImpedanceGains,
+    computed_torque,
+    task_space_torque,
+    tip_velocities,
+)
+from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.control.quintic import QuinticPath, quintic_scaling
+
+RNG = np.random.default_rng(42)
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return TriFingerKinematics()
+
+
+def random_configurations(n):
+    low, high = robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD
+    margin = 0.1 * (high - low)
+    return RNG.uniform(low + margin, high - margin, (n, 9))
+
+
+# -- quintic ------------------------------------------------------------------------------
+def test_quintic_boundary_conditions():
+    T = 0.8
+    s0, ds0, dds0 = quintic_scaling(0.0, T)
+    s1, ds1, dds1 = quintic_scaling(T, T)
+    assert (s0, ds0, dds0) == (0.0, 0.0, 0.0)
+    assert s1 == pytest.approx(1.0) and ds1 == pytest.approx(0.0) and dds1 == pytest.approx(0.0)
+    # clamped outside [0, T]
+    assert quintic_scaling(-1.0, T) == (0.0, 0.0, 0.0)
+    assert quintic_scaling(2 * T, T)[0] == pytest.approx(1.0)
+
+
+def test_quintic_derivatives_match_finite_differences():
+    path = QuinticPath(np.zeros((3, 3)), RNG.normal(size=(3, 3)), 1.3, start_time_s=0.2)
+    h = 1e-6
+    for t in np.linspace(0.25, 1.45, 7):
+        p, v, a = path.evaluate(t)
+        p_plus, v_plus, _ = path.evaluate(t + h)
+        p_minus, v_minus, _ = path.evaluate(t - h)
+        np.testing.assert_allclose(v, (p_plus - p_minus) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(a, (v_plus - v_minus) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(path.evaluate(1.5)[0], path.end)
+    assert path.done(1.5) and not path.done(1.4)
+
+
+def test_quintic_rejects_bad_input():
+    with pytest.raises(ValueError, match="duration must be positive"):
+        QuinticPath(np.zeros(3), np.ones(3), 0.0)
+    with pytest.raises(ValueError, match="differ in shape"):
+        QuinticPath(np.zeros(3), np.ones(2), 1.0)
+
+
+# -- kinematics and dynamics ---------------------------------------------------------------
+def test_tip_positions_match_pybullet_at_default(kin):
+    from trifinger_hrl.platform import make_platform
+
+    platform = make_platform("sim")
+    q = robot.JOINT_POS_DEFAULT_RAD
+    expected = np.array(platform.forward_kinematics(q))
+    np.testing.assert_allclose(kin.tip_positions(q), expected, atol=1e-6)
+
+
+def test_tip_jacobians_match_finite_differences(kin):
+    h = 1e-7
+    for q in random_configurations(5):
+        jac = kin.tip_jacobians(q)
+        tips, jac_both = kin.tips_and_jacobians(q)
+        np.testing.assert_allclose(jac, jac_both)
+        for finger in range(3):
+            for j in range(3):
+                dq = np.zeros(9)
+                dq[3 * finger + j] = h
+                numeric = (kin.tip_positions(q + dq) - kin.tip_positions(q - dq)) / (2 * h)
+                np.testing.assert_allclose(jac[finger][:, j], numeric[finger], atol=1e-6)
+                # a finger's joints never move another finger's tip
+                other = [f for f in range(3) if f != finger]
+                np.testing.assert_allclose(numeric[other], 0.0, atol=1e-9)
+
+
+def test_inverse_dynamics_is_consistent(kin):
+    for q in random_configurations(3):
+        v, a = RNG.normal(size=9), RNG.normal(size=9)
+        np.testing.assert_allclose(
+            kin.rnea(q, np.zeros(9), np.zeros(9)), kin.gravity(q), atol=1e-12
+        )
+        mass = pin.crba(kin.model, kin.data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        np.testing.assert_allclose(
+            kin.rnea(q, v, a) - kin.rnea(q, v, np.zeros(9)), mass @ a, atol=1e-10
+        )
+        # gravity torque is the gradient of potential energy
+        h = 1e-6
+        potential = lambda x: pin.computePotentialEnergy(kin.model, kin.data, x)  # noqa: E731
+        grad = [(potential(q + h * e) - potential(q - h * e)) / (2 * h) for e in np.eye(9)]
+        np.testing.assert_allclose(kin.gravity(q), grad, atol=1e-6)
+
+
+def test_ik_reaches_reachable_targets(kin):
+    for q_goal in random_configurations(10):
+        targets = kin.tip_positions(q_goal)
+        q_start = np.clip(
+            q_goal + RNG.normal(scale=0.15, size=9),
+            robot.JOINT_POS_LOW_RAD,
+            robot.JOINT_POS_HIGH_RAD,
+        )
+        result = kin.inverse_kinematics(targets, q_start)
+        assert result.success and result.iterations <= 10
+        assert np.all(result.tip_error_m < 1e-4)
+        np.testing.assert_array_less(result.q_rad, robot.JOINT_POS_HIGH_RAD + 1e-12)
+
+
+def test_ik_reports_unreachable_targets(kin):
+    targets = kin.tip_positions(robot.JOINT_POS_DEFAULT_RAD) + np.array([0.0, 0.0, 0.5])
+    result = kin.inverse_kinematics(targets, robot.JOINT_POS_DEFAULT_RAD)
+    assert not result.success
+    assert np.all(result.tip_error_m > 0.1)
+    assert np.all(result.q_rad >= robot.JOINT_POS_LOW_RAD) and np.all(
+        result.q_rad <= robot.JOINT_POS_HIGH_RAD
+    )
+
+
+# -- joint control ---------------------------------------------------------------------------
+def test_task_space_torque_is_jacobian_transpose_law_and_clipped(kin):
+    q = robot.JOINT_POS_DEFAULT_RAD
+    tips, jac = kin.tips_and_jacobians(q)
+    gravity = kin.gravity(q)
+    gains = TipImpedanceGains(stiffness_N_per_m=100.0, damping_Ns_per_m=2.0)
+    ref = tips + 0.001
+    force_ff = np.full((3, 3), 0.2)
+    zero = np.zeros((3, 3))
+    torque = task_space_torque(jac, tips, zero, ref, zero, force_ff, gravity, gains)
+    per_tip_force = (100.0 * 0.001 + 0.2) * np.ones(3)
+    expected = np.concatenate([jac[f].T @ per_tip_force for f in range(3)]) + gravity
+    np.testing.assert_allclose(torque, np.clip(expected, -0.397, 0.397))
+    huge = task_space_torque(jac, tips, zero, tips + 1.0, zero, zero, gravity, gains)
+    assert np.all(np.abs(huge) <= robot.TORQUE_LIMIT_NM)
+    np.testing.assert_allclose(tip_velocities(jac, np.ones(9))[1], jac[1] @ np.ones(3))
+
+
+def test_computed_torque_is_clipped(kin):
+    q = robot.JOINT_POS_DEFAULT_RAD
+    zero = np.zeros(9)
+    torque = computed_torque(kin, q, zero, q, zero, zero)
+    np.testing.assert_allclose(torque, np.clip(kin.gravity(q), -0.397, 0.397))
+    assert np.all(
+        np.abs(computed_torque(kin, q, zero, q + 2.0, zero, zero)) <= robot.TORQUE_LIMIT_NM
+    )
+
+
+# -- grasp QP -------------------------------------------------------------------------------
+H = robot.CUBE_WIDTH_M / 2
+CENTER = np.array([0.0, 0.0, 0.06])
+POINTS = CENTER + np.array([[0.0, H, 0.0], [H, 0.0, 0.0], [-H, 0.0, 0.0]])
+INWARD = -np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def test_grasp_matrix_maps_forces_to_wrench():
+    forces = RNG.normal(size=(3, 3))
+    wrench = grasp_matrix(POINTS, CENTER) @ forces.ravel()
+    np.testing.assert_allclose(wrench[:3], forces.sum(axis=0))
+    torque = sum(np.cross(p - CENTER, f) for p, f in zip(POINTS, forces, strict=True))
+    np.testing.assert_allclose(wrench[3:], torque)
+    np.testing.assert_allclose(
+        skew(np.array([1.0, 2, 3])) @ np.array([4.0, 5, 6]), np.cross([1, 2, 3], [4, 5, 6])
+    )
+
+
+@pytest.mark.parametrize(
+    "wrench",
+    [
+        [0.0, 0.0, robot.CUBE_MASS_KG * 9.81, 0.0, 0.0, 0.0],
+        [0.1, -0.2, 1.2, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.9, 0.005, -0.003, 0.002],
+    ],
+)
+def test_feasible_wrench_is_met_inside_the_cones(wrench):
+    config = GraspQPConfig()
+    result = GraspForceQP(config).solve(POINTS, INWARD, CENTER, np.array(wrench))
+    assert result.feasible and result.residual < 1e-6
+    achieved = grasp_matrix(POINTS, CENTER) @ result.forces_world_N.ravel()
+    np.testing.assert_allclose(achieved, wrench, atol=1e-6)
+    for force, normal in zip(result.forces_world_N, INWARD, strict=True):
+        normal_part = force @ normal
+        tangential = np.linalg.norm(force - normal_part * normal)
+        assert normal_part >= config.min_normal_force_N - 1e-7
+        assert normal_part <= config.max_normal_force_N + 1e-7
+        # the pyramid is inscribed in the cone up to a factor √2
+        assert tangential <= np.sqrt(2) * config.friction_coefficient * normal_part + 1e-7
+
+
+def test_infeasible_wrench_gives_best_effort_and_flag():
+    qp = GraspForceQP()
+    result = qp.solve(POINTS, INWARD, CENTER, np.array([0.0, 0.0, 50.0, 0.0, 0.0, 0.0]))
+    assert not result.feasible and result.residual > 1.0
+    assert np.all(np.isfinite(result.forces_world_N))
+    # best effort: as much lift as the cones allow
+    assert result.forces_world_N[:, 2].sum() > 2.0

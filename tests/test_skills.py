@@ -1,0 +1,87 @@
+"""Cube estimate, carry plan and the grasp-and-carry state machine in a short episode."""
+
+import numpy as np
+import pytest
+
+import trifinger_hrl
+from trifinger_hrl import robot
+from trifinger_hrl.control.cube_estimate import CubeStateEstimator
+from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming, segment_duration_s
+from trifinger_hrl.skills.grasp_and_carry import Phase, SkillConfig
+from trifinger_hrl.task import parse_trajectory
+
+TRAJECTORY = parse_trajectory(
+    [[0, [0.0, 0.0, 0.07]], [5000, [0.05, -0.03, 0.08]], [9000, [0.0, 0.04, 0.05]]]
+)
+
+
+def test_estimator_follows_the_fingertips_between_frames():
+    estimator = CubeStateEstimator()
+    tips = np.array([[0.0, 0.04, 0.05], [0.04, 0.0, 0.05], [-0.04, 0.0, 0.05]])
+    cube_offset = np.array([0.0, -0.0133, 0.0])  # cube centre relative to the tip centroid
+    velocity = np.array([0.1, 0.0, 0.05])  # the grasp moves at 0.1 m/s in x
+    frame_pos, frame_stamp = None, None
+    for t in range(1000):
+        moving_tips = tips + velocity * t * robot.CONTROL_DT_S
+        if t % 100 == robot.CAMERA_DELAY_STEPS:  # a frame captured 90 steps ago arrives
+            captured = tips + velocity * (t - robot.CAMERA_DELAY_STEPS) * robot.CONTROL_DT_S
+            frame_pos, frame_stamp = captured.mean(axis=0) + cube_offset, float(t)
+        if frame_pos is None:
+            frame_pos, frame_stamp = moving_tips.mean(axis=0) + cube_offset, 0.0
+        estimate = estimator.update(t, frame_pos, frame_stamp, moving_tips, held=t > 200)
+    truth = moving_tips.mean(axis=0) + cube_offset
+    np.testing.assert_allclose(estimate, truth, atol=1e-4)
+    # the delayed camera alone would be ~9 mm behind
+    assert np.linalg.norm(frame_pos - truth) > 0.008
+    assert np.array_equal(
+        estimator.update(1000, frame_pos, frame_stamp, moving_tips, held=False), frame_pos
+    )
+
+
+def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
+    timing = CarryTiming(anticipation_s=0.14)
+    plan = CarryPlan(TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]), timing)
+    assert len(plan.segments) == 3
+    first = plan.segments[0]
+    np.testing.assert_allclose(
+        plan.evaluate(first.end_time_s + 0.1)[0], TRAJECTORY.goals_world_m[0]
+    )
+    second = plan.segments[1]
+    midpoint_s = second.start_time_s + second.duration_s / 2
+    assert midpoint_s == pytest.approx(5.0 - 0.14)
+    np.testing.assert_allclose(
+        plan.evaluate(midpoint_s)[0], TRAJECTORY.goals_world_m[:2].mean(axis=0), atol=1e-12
+    )
+    d = np.linalg.norm(TRAJECTORY.goals_world_m[1] - TRAJECTORY.goals_world_m[0])
+    assert second.duration_s == pytest.approx(max(0.5, 1.875 * d / timing.peak_speed_mps))
+    assert segment_duration_s(np.zeros(3), np.zeros(3), timing) == timing.min_duration_s
+
+
+def test_skill_config_rejects_unknown_mode():
+    with pytest.raises(ValueError, match="carry_mode"):
+        SkillConfig(carry_mode="telekinesis")
+
+
+@pytest.mark.parametrize("policy_name", ["heuristic-position", "heuristic-force"])
+def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
+    policy = trifinger_hrl.load_policy(policy_name)
+    phases = set()
+    result = run_episode(
+        policy,
+        TRAJECTORY,
+        trifinger_hrl.make_platform("sim"),
+        n_steps=12000,
+        on_tick=lambda t, p: phases.add(policy.skills.phase),
+    )
+    assert {Phase.APPROACH, Phase.GRASP, Phase.CARRY} <= phases
+    assert result.commands_over_limits == 0
+    cube = result.trace.cube_pos_world_m
+    # lifted to the first goal, then carried to the second and the third
+    assert np.linalg.norm(cube[4500] - TRAJECTORY.goals_world_m[0]) < 0.01
+    assert np.linalg.norm(cube[8500] - TRAJECTORY.goals_world_m[1]) < 0.01
+    assert np.linalg.norm(cube[-1] - TRAJECTORY.goals_world_m[2]) < 0.01
+    hold = run_episode(
+        trifinger_hrl.load_policy("hold"), TRAJECTORY, trifinger_hrl.make_platform("sim"), 12000
+    )
+    assert result.score > 3 * hold.score  # scores are negative: far less cost than holding
