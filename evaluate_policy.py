@@ -29,6 +29,7 @@ except ImportError:
 
 from trifinger_hrl import load_policy, make_platform  # noqa: E402
 from trifinger_hrl.evaluation.episode import run_episode  # noqa: E402
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY  # noqa: E402
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory  # noqa: E402
 
 
@@ -51,7 +52,9 @@ def main(argv: list[str]) -> int:
         return EXIT_BAD_INPUT
 
     platform = make_platform("sim")
-    result = run_episode(load_policy("default"), trajectory, platform)
+    result = run_episode(
+        load_policy("default"), trajectory, platform, safety_config=SIMULATION_SAFETY
+    )
     platform.store_action_log(str(log_path))
     print(f"score: {result.score:.1f}  ({result.wall_s:.0f} s)")
     return 0

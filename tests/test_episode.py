@@ -7,7 +7,7 @@ import pytest
 
 import trifinger_hrl
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.episode import command_exceeds_limits, run_episode
+from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.official import mct
 from trifinger_hrl.planner.policies import UnknownPolicyError
@@ -86,11 +86,3 @@ def test_replay_rejects_short_log_without_patch(trajectory, tmp_path):
     result = replay_log(tmp_path / "short.p", trajectory)
     assert not result.verified
     assert "episode length" in result.message
-
-
-def test_limit_counter():
-    assert not command_exceeds_limits(trifinger_hrl.JointCommand.hold())
-    assert command_exceeds_limits(trifinger_hrl.JointCommand(torque=np.full(9, 0.5)))
-    assert command_exceeds_limits(
-        trifinger_hrl.JointCommand(torque=np.zeros(9), position=np.full(9, -3.0))
-    )

@@ -7,6 +7,7 @@ import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeStateEstimator
 from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming, segment_duration_s
 from trifinger_hrl.skills.grasp_and_carry import Phase, SkillConfig
 from trifinger_hrl.task import parse_trajectory
@@ -72,10 +73,13 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
         TRAJECTORY,
         trifinger_hrl.make_platform("sim"),
         n_steps=12000,
-        on_tick=lambda t, p: phases.add(policy.skills.phase),
+        on_tick=lambda tick: phases.add(policy.skills.phase),
+        safety_config=SIMULATION_SAFETY,
     )
     assert {Phase.APPROACH, Phase.GRASP, Phase.CARRY} <= phases
     assert result.commands_over_limits == 0
+    faults = result.interventions
+    assert faults.bad_command == faults.policy_error == faults.tracking_lost == 0
     cube = result.trace.cube_pos_world_m
     # lifted to the first goal, then carried to the second and the third
     assert np.linalg.norm(cube[4500] - TRAJECTORY.goals_world_m[0]) < 0.01

@@ -1,4 +1,4 @@
-"""``trifinger-hrl``: demo | evaluate | replay | bench | figures.
+"""``trifinger-hrl``: demo | evaluate | replay | run | plot-log | bench | figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -12,12 +12,19 @@ import time
 from pathlib import Path
 
 from trifinger_hrl import robot
+from trifinger_hrl.evaluation.tick_log import InvalidLogError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
-from trifinger_hrl.platform.factory import PlatformUnavailableError
+from trifinger_hrl.platform.factory import PLATFORM_KINDS, PlatformUnavailableError
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
 
 EXIT_BAD_INPUT = 2
-_USER_ERRORS = (InvalidTrajectoryError, UnknownPolicyError, PlatformUnavailableError)
+_USER_ERRORS = (
+    InvalidTrajectoryError,
+    UnknownPolicyError,
+    PlatformUnavailableError,
+    InvalidLogError,
+)
 
 
 class CliInputError(ValueError):
@@ -105,6 +112,65 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_trajectory(argument: str | None):
+    if argument is not None:
+        return load_trajectory(argument)
+    goal_file = Path.cwd() / "goal.json"
+    if not goal_file.is_file():
+        raise CliInputError(f"no trajectory given and no goal.json in {Path.cwd()}")
+    return load_trajectory(goal_file)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from trifinger_hrl.evaluation.episode import run_episode
+    from trifinger_hrl.evaluation.tick_log import TickLogger
+    from trifinger_hrl.platform.factory import make_platform
+
+    _check_steps(args)
+    trajectory = _run_trajectory(args.trajectory)
+    policy = load_policy(args.policy)
+    log_path = Path(args.log)
+    if not log_path.parent.is_dir():
+        raise CliInputError(f"folder for the log does not exist: {log_path.parent}")
+    if args.action_log and args.backend != "sim":
+        raise CliInputError("--action-log is only for --backend sim (the robot logs by itself)")
+    platform = make_platform(args.backend)
+    logger = TickLogger(args.steps)
+    print(f"run: backend '{args.backend}', policy '{args.policy}', {args.steps} ticks")
+    result = run_episode(
+        policy,
+        trajectory,
+        platform,
+        n_steps=args.steps,
+        on_tick=logger,
+        progress=True,
+        safety_config=SIMULATION_SAFETY if args.backend == "sim" else SafetyConfig(),
+        score=args.backend == "sim",
+    )
+    print(f"log: {logger.save(log_path)}")
+    if args.action_log:
+        platform.store_action_log(args.action_log)
+        print(f"action log: {args.action_log}")
+    final_error = np.linalg.norm(result.trace.cube_pos_world_m[-1] - result.trace.goal_world_m[-1])
+    print(f"safety interventions: {result.interventions.summary()}")
+    print(f"drops: {result.drops}")
+    print(f"final distance to the last goal: {final_error * 1000:.1f} mm")
+    if args.backend == "sim":
+        print(f"score: {result.score:.1f}")
+    return 0
+
+
+def cmd_plot_log(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.tick_log import load_tick_log, plot_tick_log
+
+    log = load_tick_log(args.log)
+    out = Path(args.out) if args.out else Path(args.log).with_suffix(".png")
+    print(f"plot: {plot_tick_log(log, out)}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.bench import bench_policy
     from trifinger_hrl.task import sample_trajectory
@@ -156,6 +222,20 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("log", help="action log written by store_action_log")
     rp.add_argument("trajectory", help="trajectory: JSON string or file")
     rp.set_defaults(func=cmd_replay)
+    run = sub.add_parser("run", help="one episode on the real robot (or --backend sim)")
+    run.add_argument("trajectory", nargs="?", help="JSON string or file (default: ./goal.json)")
+    run.add_argument("--backend", choices=PLATFORM_KINDS, default="real", help="default: real")
+    run.add_argument("--policy", default="default", help=f"one of: {policies}")
+    run.add_argument("--log", default="run_log.npz", help="tick log (default run_log.npz)")
+    run.add_argument("--action-log", help="sim only: also store the platform's action log")
+    run.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    run.set_defaults(func=cmd_run)
+
+    plot_log = sub.add_parser("plot-log", help="draw a tick log written by run")
+    plot_log.add_argument("log", help="tick log (.npz)")
+    plot_log.add_argument("--out", help="PNG path (default: next to the log)")
+    plot_log.set_defaults(func=cmd_plot_log)
+
     bench = sub.add_parser("bench", help="policy time per tick beside the simulator step")
     bench.add_argument("--policy", default="default", help=f"one of: {policies}")
     bench.add_argument("--ticks", type=int, default=20000, help="ticks to time (default 20000)")

@@ -3,7 +3,8 @@
 A trajectory is a list of ``(t, [x, y, z])``: from step ``t`` on, the cube should be
 at ``[x, y, z]`` (world frame, metres). Costs and scores delegate to
 ``trifinger_simulation.tasks.move_cube_on_trajectory`` so the figures are the
-official ones::
+official ones (imported on first use, so that parsing does not load the
+simulator)::
 
     cost(t)  = (‖p_xy − g_xy‖ / 0.39 + |p_z − g_z| / 0.1) / 2
     score    = −Σ_t cost(t)        (p from the camera's filtered_object_pose)
@@ -20,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.official import mct
 
 OfficialTrajectory = list[tuple[int, list[float]]]
 
@@ -174,12 +174,16 @@ def load_trajectory(source: str | Path) -> Trajectory:
 
 def sample_trajectory(seed: int) -> Trajectory:
     """The official random trajectory generator, seeded."""
+    from trifinger_hrl.official import mct
+
     mct.seed(int(seed))
     return parse_trajectory([(int(t), [float(v) for v in g]) for t, g in mct.sample_goal()])
 
 
 def step_cost(trajectory: OfficialTrajectory, t: int, cube_pos_world: Sequence[float]) -> float:
     """Official cost of step ``t`` (pass ``Trajectory.to_official()``, computed once)."""
+    from trifinger_hrl.official import mct
+
     return float(mct.evaluate_state(trajectory, t, cube_pos_world))
 
 

@@ -3,8 +3,9 @@
 Tick ``k`` appends the action computed from the observations of step ``k − 1``
 (the first is a hold at the default joint positions), as on the real robot where
 an observation for step ``t`` exists only once the action for ``t`` is queued.
-The per-step cost uses the camera's ``filtered_object_pose`` at the ``t`` that
-``append_desired_action`` returns, exactly as the official replay does.
+Every command passes the ``SafetyLayer``. The per-step cost uses the camera's
+``filtered_object_pose`` at the ``t`` that ``append_desired_action`` returns,
+exactly as the official replay does.
 """
 
 from __future__ import annotations
@@ -19,9 +20,24 @@ from tqdm import tqdm
 from trifinger_hrl import robot
 from trifinger_hrl.planner.policies import Policy
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.platform.safety import InterventionCounts, SafetyConfig, SafetyLayer
 from trifinger_hrl.task import Trajectory, step_cost
 
-TickHook = Callable[[int, object], None]
+
+@dataclass(frozen=True)
+class Tick:
+    """What a tick hook sees: the observations of step ``t`` and the command they gave."""
+
+    t: int
+    platform: object
+    robot_observation: object
+    camera_observation: object
+    command: JointCommand | None  # None on the episode's last step (nothing is sent)
+    policy: Policy
+    safety: SafetyLayer
+
+
+TickHook = Callable[[Tick], None]
 
 
 @dataclass(frozen=True)
@@ -42,21 +58,10 @@ class EpisodeResult:
     score: float  # −Σ cost, the official figure
     steps: int
     wall_s: float  # wall-clock time of the loop [s]
-    commands_over_limits: int  # commands that had to be clipped to trifingerpro_limits
+    commands_over_limits: int  # policy commands outside trifingerpro_limits (then clipped)
     drops: int  # cube drops or lost contacts the policy recovered from
+    interventions: InterventionCounts
     trace: EpisodeTrace
-
-
-def command_exceeds_limits(command: JointCommand) -> bool:
-    """True if the torque or the joint target lies outside ``trifingerpro_limits``."""
-    if np.any(np.abs(command.torque) > robot.TORQUE_LIMIT_NM):
-        return True
-    if command.position is None:
-        return False
-    return bool(
-        np.any(command.position < robot.JOINT_POS_LOW_RAD)
-        or np.any(command.position > robot.JOINT_POS_HIGH_RAD)
-    )
 
 
 def run_episode(
@@ -66,13 +71,19 @@ def run_episode(
     n_steps: int = robot.EPISODE_STEPS,
     on_tick: TickHook | None = None,
     progress: bool = False,
+    safety_config: SafetyConfig | None = None,
+    score: bool = True,
 ) -> EpisodeResult:
-    """Run ``n_steps`` ticks of ``policy`` on ``platform`` and score them officially."""
+    """Run ``n_steps`` ticks of ``policy`` on ``platform``; score them officially if ``score``.
+
+    ``safety_config`` defaults to the real robot's (watchdog enforced); simulated
+    runs pass ``SIMULATION_SAFETY``.
+    """
     official = trajectory.to_official()
     policy.reset(trajectory)
+    safety = SafetyLayer(safety_config or SafetyConfig())
     cube_pos = np.empty((n_steps, 3))
-    cost = np.empty(n_steps)
-    over_limits = 0
+    cost = np.zeros(n_steps)
     action = to_platform_action(platform, JointCommand.hold())
     bar = tqdm(total=n_steps, unit="step", unit_scale=True, disable=not progress, mininterval=1.0)
     start = time.perf_counter()
@@ -81,13 +92,15 @@ def run_episode(
         robot_obs = platform.get_robot_observation(t)
         camera_obs = platform.get_camera_observation(t)
         cube_pos[k] = camera_obs.filtered_object_pose.position
-        cost[k] = step_cost(official, t, cube_pos[k])
-        if on_tick is not None:
-            on_tick(t, platform)
+        if score:
+            cost[k] = step_cost(official, t, cube_pos[k])
+        command = None
         if k + 1 < n_steps:
-            command = policy.act(t, robot_obs, camera_obs)
-            over_limits += command_exceeds_limits(command)
+            now_s = platform.get_timestamp_ms(t) / 1000.0
+            command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
             action = to_platform_action(platform, command)
+        if on_tick is not None:
+            on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
         if k % 1000 == 999:
             bar.update(1000)
     bar.update(n_steps - bar.n)
@@ -101,7 +114,8 @@ def run_episode(
         score=-sum(cost.tolist()),  # sequential sum, as the official replay adds
         steps=n_steps,
         wall_s=wall_s,
-        commands_over_limits=int(over_limits),
+        commands_over_limits=safety.counts.command_over_limits,
         drops=policy.drops,
+        interventions=safety.counts,
         trace=trace,
     )

@@ -24,6 +24,7 @@ from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.task import Trajectory, parse_trajectory_json, sample_trajectory
 
 
@@ -45,7 +46,9 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     log_path = out_dir / f"action_log_{job.index:02d}.p"
     plot_path = out_dir / f"episode_{job.index:02d}.png"
     platform = make_platform("sim")
-    result = run_episode(load_policy(job.policy), trajectory, platform, n_steps=job.n_steps)
+    result = run_episode(
+        load_policy(job.policy), trajectory, platform, job.n_steps, safety_config=SIMULATION_SAFETY
+    )
     platform.store_action_log(str(log_path))
     del platform  # its action log holds ~1 GB; free it before the replay loads the file
     gc.collect()

@@ -46,10 +46,11 @@ class VideoRecorder:
     def n_frames(self) -> int:
         return len(self._frames)
 
-    def __call__(self, t: int, platform) -> None:
+    def __call__(self, tick) -> None:
+        t = tick.t
         if t % self._every:
             return
-        client = platform.simfinger._pybullet_client_id
+        client = tick.platform.simfinger._pybullet_client_id
         self._update_marker(t, client)
         _, _, rgba, _, _ = pybullet.getCameraImage(
             self._width,

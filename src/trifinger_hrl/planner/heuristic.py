@@ -29,6 +29,10 @@ class HeuristicPolicy(Policy):
         self.skills.reset(self.trajectory)
 
     @property
+    def status(self) -> str:
+        return self.skills.phase.value
+
+    @property
     def drops(self) -> int:
         return self.skills.drops
 

@@ -32,6 +32,11 @@ class Policy(abc.ABC):
         )
 
     @property
+    def status(self) -> str:
+        """A short word for what the policy is doing now (logged every tick)."""
+        return self.name
+
+    @property
     def drops(self) -> int:
         """How often the cube was dropped (or a contact lost) in this episode."""
         return 0

@@ -1,0 +1,164 @@
+"""A compact log of every tick (``.npz``), and its plot.
+
+Arrays, one row per tick ``t``:
+
+=======================  ======  ==========================================
+name                     shape   content
+=======================  ======  ==========================================
+t                        (N,)    step index
+robot_position           (N, 9)  joint positions [rad]
+robot_velocity           (N, 9)  joint velocities [rad/s]
+robot_torque             (N, 9)  measured joint torques [N·m]
+object_position          (N, 3)  camera (filtered) cube position [m]
+object_orientation       (N, 4)  cube quaternion (x, y, z, w)
+object_timestamp         (N,)    camera frame timestamp [s]
+object_confidence        (N,)    tracking confidence
+command_torque           (N, 9)  torque sent [N·m] (after the safety layer)
+command_position         (N, 9)  joint targets sent [rad], NaN where none
+status                   (N,)    index into ``status_names``
+interventions            (N,)    safety interventions so far (cumulative)
+=======================  ======  ==========================================
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from trifinger_hrl import robot  # noqa: E402
+
+LOG_FIELDS = (
+    "t",
+    "robot_position",
+    "robot_velocity",
+    "robot_torque",
+    "object_position",
+    "object_orientation",
+    "object_timestamp",
+    "object_confidence",
+    "command_torque",
+    "command_position",
+    "status",
+    "interventions",
+    "status_names",
+)
+
+
+class TickLogger:
+    """Tick hook that fills preallocated arrays; ``save`` writes them atomically."""
+
+    def __init__(self, n_steps: int) -> None:
+        self._n = 0
+        self._arrays = {
+            "t": np.zeros(n_steps, dtype=np.int64),
+            "robot_position": np.zeros((n_steps, 9)),
+            "robot_velocity": np.zeros((n_steps, 9)),
+            "robot_torque": np.zeros((n_steps, 9)),
+            "object_position": np.zeros((n_steps, 3)),
+            "object_orientation": np.zeros((n_steps, 4)),
+            "object_timestamp": np.zeros(n_steps),
+            "object_confidence": np.zeros(n_steps),
+            "command_torque": np.zeros((n_steps, 9)),
+            "command_position": np.full((n_steps, 9), np.nan),
+            "status": np.zeros(n_steps, dtype=np.int16),
+            "interventions": np.zeros(n_steps, dtype=np.int64),
+        }
+        self._status_names: list[str] = []
+
+    def __call__(self, tick) -> None:
+        k, a = self._n, self._arrays
+        obs, camera = tick.robot_observation, tick.camera_observation
+        a["t"][k] = tick.t
+        a["robot_position"][k] = obs.position
+        a["robot_velocity"][k] = obs.velocity
+        a["robot_torque"][k] = obs.torque
+        pose = camera.filtered_object_pose
+        a["object_position"][k] = pose.position
+        a["object_orientation"][k] = pose.orientation
+        a["object_timestamp"][k] = camera.cameras[0].timestamp
+        a["object_confidence"][k] = pose.confidence
+        if tick.command is not None:
+            a["command_torque"][k] = tick.command.torque
+            if tick.command.position is not None:
+                a["command_position"][k] = tick.command.position
+        status = tick.policy.status
+        if status not in self._status_names:
+            self._status_names.append(status)
+        a["status"][k] = self._status_names.index(status)
+        a["interventions"][k] = tick.safety.counts.total()
+        self._n += 1
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``path`` (.npz) via a temporary file, so no partial log is left behind."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        arrays = {name: values[: self._n] for name, values in self._arrays.items()}
+        np.savez_compressed(tmp, status_names=np.array(self._status_names), **arrays)
+        os.replace(tmp, path)
+        return path
+
+
+class InvalidLogError(ValueError):
+    """A file that is not a tick log of this package."""
+
+
+def load_tick_log(path: str | Path) -> dict[str, np.ndarray]:
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidLogError(f"log not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [name for name in LOG_FIELDS if name not in data.files]
+            if missing:
+                raise InvalidLogError(f"{path} is not a tick log: missing {', '.join(missing)}")
+            return {name: data[name] for name in LOG_FIELDS}
+    except (OSError, ValueError) as err:
+        if isinstance(err, InvalidLogError):
+            raise
+        raise InvalidLogError(f"cannot read {path} as a tick log: {err}") from None
+
+
+def plot_tick_log(log: dict[str, np.ndarray], path: str | Path) -> Path:
+    """Joint positions with limits, torques with limits, cube position, status timeline."""
+    time_s = log["t"] * robot.CONTROL_DT_S
+    every = max(1, len(time_s) // 6000)
+    sl = slice(None, None, every)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    axes[0].plot(time_s[sl], log["robot_position"][sl], lw=0.8)
+    for bound in (robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD):
+        for value in np.unique(bound):
+            axes[0].axhline(value, color="k", ls=":", lw=0.6)
+    axes[0].set_ylabel("joint position [rad]")
+    axes[1].plot(time_s[sl], log["command_torque"][sl], lw=0.6)
+    for bound in (-robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM):
+        axes[1].axhline(bound, color="r", ls="--", lw=0.8)
+    axes[1].set_ylabel("commanded torque [N·m]")
+    for axis, name in enumerate("xyz"):
+        axes[2].plot(time_s[sl], log["object_position"][sl, axis], label=name)
+    axes[2].set_ylabel("cube position [m]")
+    axes[2].legend(fontsize=8, loc="upper right")
+    names = [str(n) for n in log["status_names"]]
+    axes[3].plot(time_s[sl], log["status"][sl], drawstyle="steps-post", color="C4")
+    axes[3].set_yticks(range(len(names)), names)
+    axes[3].set_ylabel("policy status")
+    interventions = log["interventions"]
+    if len(interventions) and interventions[-1] > 0:
+        first = time_s[np.argmax(interventions > 0)]
+        for ax in axes:
+            ax.axvline(first, color="r", lw=0.8, alpha=0.5)
+    axes[3].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    total = int(interventions[-1]) if len(interventions) else 0
+    fig.suptitle(f"tick log: {len(time_s)} ticks, {total} safety interventions")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -1,0 +1,208 @@
+"""The safety layer between every policy and every platform, sim and real alike.
+
+Each tick ``SafetyLayer.command`` asks the policy for a command and makes it safe:
+
+- a NaN/inf robot observation, a NaN/inf command or an exception in the policy
+  gives a safe hold: zero torque plus joint damping ``−k_hold q̇``;
+- lost object tracking (confidence 0, a pose older than ``max_pose_age_s``, a
+  non-finite pose, or a frame that jumped further than the cube can move) gives
+  a hold: the joints stay where they were when tracking was lost, with the last
+  safe feed-forward torque, and the policy is not asked for new motion;
+- a policy tick slower than ``slow_tick_s`` is counted, and the last safe
+  command is repeated instead of the late one (``enforce_watchdog``; off in
+  simulation, where time waits for the policy and wall-clock decisions would make
+  an episode depend on the machine's load);
+- torque that pushes a joint further past the soft margin inside its position
+  limit is removed, joint targets are kept inside the soft limits;
+- damping ``−k_v q̇`` is added on joints faster than the velocity threshold;
+- torques are clipped to ±``TORQUE_LIMIT_NM``.
+
+Every intervention is counted in ``InterventionCounts``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.platform.command import JointCommand
+
+ActFunction = Callable[[int, object, object], JointCommand]
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    joint_soft_margin_rad: float = 0.05
+    velocity_threshold_radps: float = 6.0
+    velocity_damping_Nms_per_rad: float = 0.03
+    hold_damping_Nms_per_rad: float = 0.05
+    max_pose_age_s: float = 0.5
+    max_cube_speed_mps: float = 1.5  # a frame farther than this allows is a tracking glitch
+    jump_slack_m: float = 0.01
+    slow_tick_s: float = 0.005
+    enforce_watchdog: bool = True
+
+
+#: For simulated platforms: the watchdog counts slow ticks but keeps their commands.
+SIMULATION_SAFETY = SafetyConfig(enforce_watchdog=False)
+
+
+@dataclass
+class InterventionCounts:
+    """Ticks on which each intervention happened."""
+
+    command_over_limits: int = 0  # the policy's command left trifingerpro_limits: clipped
+    joint_limit_guard: int = 0  # torque towards a joint limit removed inside the margin
+    velocity_damping: int = 0  # damping added above the velocity threshold
+    bad_robot_observation: int = 0  # NaN/inf in position or velocity: safe hold
+    bad_command: int = 0  # NaN/inf in the policy's command: safe hold
+    policy_error: int = 0  # the policy raised: safe hold
+    tracking_lost: int = 0  # object pose unusable: hold
+    slow_tick: int = 0  # policy slower than slow_tick_s (last safe command repeated if enforced)
+
+    def total(self) -> int:
+        return sum(asdict(self).values())
+
+    def summary(self) -> str:
+        items = [f"{name}={count}" for name, count in asdict(self).items() if count]
+        return ", ".join(items) if items else "none"
+
+
+def _finite(*arrays) -> bool:
+    return all(np.all(np.isfinite(a)) for a in arrays)
+
+
+class TrackingMonitor:
+    """Decides whether the camera's object pose can be trusted at this tick."""
+
+    def __init__(self, config: SafetyConfig) -> None:
+        self.config = config
+        self._accepted_pos: np.ndarray | None = None
+        self._accepted_stamp: float | None = None
+        self._rejected_pos: np.ndarray | None = None
+        self._last_stamp: float | None = None
+        self._ok = True
+
+    def ok(self, now_s: float, camera_observation) -> bool:
+        pose = camera_observation.filtered_object_pose
+        stamp = float(camera_observation.cameras[0].timestamp)
+        position = np.asarray(pose.position, dtype=float)
+        if pose.confidence <= 0.0 or not _finite(position, pose.orientation, stamp):
+            return False
+        if now_s - stamp > self.config.max_pose_age_s:
+            return False
+        if stamp != self._last_stamp:  # a new frame: check it against the last trusted one
+            self._last_stamp = stamp
+            self._ok = self._plausible(position, stamp)
+        return self._ok
+
+    def _plausible(self, position: np.ndarray, stamp: float) -> bool:
+        cfg = self.config
+        if self._accepted_pos is None:
+            self._accept(position, stamp)
+            return True
+        dt = max(stamp - self._accepted_stamp, 0.0)
+        reach = cfg.max_cube_speed_mps * dt + cfg.jump_slack_m
+        agrees_with_rejected = (
+            self._rejected_pos is not None
+            and np.linalg.norm(position - self._rejected_pos) <= cfg.jump_slack_m
+        )
+        if np.linalg.norm(position - self._accepted_pos) <= reach or agrees_with_rejected:
+            self._accept(position, stamp)
+            return True
+        self._rejected_pos = position
+        return False
+
+    def _accept(self, position: np.ndarray, stamp: float) -> None:
+        self._accepted_pos, self._accepted_stamp, self._rejected_pos = position, stamp, None
+
+
+class SafetyLayer:
+    def __init__(self, config: SafetyConfig = SafetyConfig()) -> None:
+        self.config = config
+        self.counts = InterventionCounts()
+        self.tracking = TrackingMonitor(config)
+        self._last_safe: JointCommand | None = None
+        self._hold_position: np.ndarray | None = None
+
+    def command(
+        self, t: int, now_s: float, robot_observation, camera_observation, act: ActFunction
+    ) -> JointCommand:
+        """A safe command for the next tick; never raises."""
+        q = np.asarray(robot_observation.position, dtype=float)
+        dq = np.asarray(robot_observation.velocity, dtype=float)
+        if not _finite(q, dq):
+            self.counts.bad_robot_observation += 1
+            return JointCommand(torque=np.zeros(robot.N_JOINTS))
+        try:
+            tracking_ok = self.tracking.ok(now_s, camera_observation)
+        except (AttributeError, TypeError, ValueError, IndexError):
+            tracking_ok = False
+        if not tracking_ok:
+            self.counts.tracking_lost += 1
+            return self._tracking_hold(q, dq)
+        self._hold_position = None
+
+        start = time.perf_counter()
+        try:
+            command = act(t, robot_observation, camera_observation)
+        except Exception:  # noqa: BLE001  (a fault in the policy must not stop the loop)
+            self.counts.policy_error += 1
+            return self._damped_hold(dq)
+        if time.perf_counter() - start > self.config.slow_tick_s:
+            self.counts.slow_tick += 1
+            if self.config.enforce_watchdog:
+                return self._last_safe if self._last_safe is not None else self._damped_hold(dq)
+        if not isinstance(command, JointCommand) or not _finite(
+            command.torque, *(() if command.position is None else (command.position,))
+        ):
+            self.counts.bad_command += 1
+            return self._damped_hold(dq)
+        safe = self.filter(command, q, dq)
+        self._last_safe = safe
+        return safe
+
+    def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
+        """Limit guard, velocity damping and clipping of a finite command."""
+        cfg = self.config
+        torque = np.array(command.torque, dtype=float)
+        position = None if command.position is None else np.array(command.position, dtype=float)
+        over = np.any(np.abs(torque) > robot.TORQUE_LIMIT_NM)
+        if position is not None:
+            over |= np.any(position < robot.JOINT_POS_LOW_RAD) or np.any(
+                position > robot.JOINT_POS_HIGH_RAD
+            )
+        self.counts.command_over_limits += int(over)
+
+        soft_low = robot.JOINT_POS_LOW_RAD + cfg.joint_soft_margin_rad
+        soft_high = robot.JOINT_POS_HIGH_RAD - cfg.joint_soft_margin_rad
+        pushing_out = ((q > soft_high) & (torque > 0.0)) | ((q < soft_low) & (torque < 0.0))
+        if np.any(pushing_out):
+            self.counts.joint_limit_guard += 1
+            torque[pushing_out] = 0.0
+        if position is not None:
+            position = np.clip(position, soft_low, soft_high)
+
+        fast = np.abs(dq) > cfg.velocity_threshold_radps
+        if np.any(fast):
+            self.counts.velocity_damping += 1
+            torque[fast] -= cfg.velocity_damping_Nms_per_rad * dq[fast]
+        torque = np.clip(torque, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM)
+        return JointCommand(torque=torque, position=position)
+
+    def _damped_hold(self, dq: np.ndarray) -> JointCommand:
+        torque = -self.config.hold_damping_Nms_per_rad * dq
+        return JointCommand(torque=np.clip(torque, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM))
+
+    def _tracking_hold(self, q: np.ndarray, dq: np.ndarray) -> JointCommand:
+        """Keep the joints where they were when tracking was lost, with the last feed-forward."""
+        if self._hold_position is None:
+            self._hold_position = np.clip(q, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+        feed_forward = (
+            np.zeros(robot.N_JOINTS) if self._last_safe is None else self._last_safe.torque
+        )
+        return self.filter(JointCommand(torque=feed_forward, position=self._hold_position), q, dq)

@@ -1,0 +1,257 @@
+"""The safety layer: limits, damping, faults, lost tracking; runs against a stand-in robot."""
+
+import os
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import trifinger_hrl
+from trifinger_hrl import robot
+from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig, SafetyLayer
+from trifinger_hrl.task import parse_trajectory
+
+REPO = Path(__file__).resolve().parents[1]
+STANDIN = Path(__file__).resolve().parent / "standin"
+TRAJECTORY = parse_trajectory([[0, [0.0, 0.0, 0.07]], [6000, [0.04, 0.02, 0.06]]])
+
+
+def robot_obs(q=robot.JOINT_POS_DEFAULT_RAD, dq=None):
+    dq = np.zeros(9) if dq is None else dq
+    return types.SimpleNamespace(
+        position=np.array(q, dtype=float), velocity=np.array(dq, dtype=float)
+    )
+
+
+def camera_obs(position=(0.0, 0.0, 0.0325), stamp=0.0, confidence=1.0):
+    pose = types.SimpleNamespace(
+        position=np.array(position), orientation=np.array([0.0, 0, 0, 1]), confidence=confidence
+    )
+    camera = types.SimpleNamespace(timestamp=stamp)
+    return types.SimpleNamespace(filtered_object_pose=pose, object_pose=pose, cameras=[camera] * 3)
+
+
+def constant(command):
+    return lambda t, r, c: command
+
+
+def test_torque_is_clipped_and_counted():
+    layer = SafetyLayer()
+    out = layer.command(
+        0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(torque=np.full(9, 2.0)))
+    )
+    np.testing.assert_array_equal(out.torque, np.full(9, robot.TORQUE_LIMIT_NM))
+    assert layer.counts.command_over_limits == 1
+
+
+def test_torque_towards_a_joint_limit_is_removed_near_the_limit():
+    layer = SafetyLayer()
+    q = robot.JOINT_POS_DEFAULT_RAD.copy()
+    q[1] = robot.JOINT_POS_HIGH_RAD[1] - 0.01  # inside the soft margin
+    out = layer.command(
+        0, 0.0, robot_obs(q), camera_obs(), constant(JointCommand(torque=np.full(9, 0.1)))
+    )
+    assert out.torque[1] == 0.0 and out.torque[0] == pytest.approx(0.1)
+    pull_back = layer.command(
+        1, 0.0, robot_obs(q), camera_obs(), constant(JointCommand(torque=-np.full(9, 0.1)))
+    )
+    assert pull_back.torque[1] == pytest.approx(-0.1)
+    assert layer.counts.joint_limit_guard == 1
+    targets = layer.command(
+        2, 0.0, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9), np.full(9, 5.0)))
+    )
+    assert np.all(
+        targets.position <= robot.JOINT_POS_HIGH_RAD - SafetyConfig().joint_soft_margin_rad
+    )
+
+
+def test_damping_above_the_velocity_threshold():
+    layer = SafetyLayer()
+    dq = np.zeros(9)
+    dq[4] = 8.0
+    out = layer.command(
+        0, 0.0, robot_obs(dq=dq), camera_obs(), constant(JointCommand(torque=np.zeros(9)))
+    )
+    assert out.torque[4] == pytest.approx(-SafetyConfig().velocity_damping_Nms_per_rad * 8.0)
+    assert out.torque[3] == 0.0 and layer.counts.velocity_damping == 1
+
+
+def test_nan_observation_and_nan_command_give_a_safe_hold():
+    layer = SafetyLayer()
+    dq = np.full(9, 1.0)
+    q_nan = robot.JOINT_POS_DEFAULT_RAD.copy()
+    q_nan[2] = np.nan
+    called = []
+    out = layer.command(0, 0.0, robot_obs(q_nan), camera_obs(), lambda *a: called.append(1))
+    assert not called and np.all(out.torque == 0.0) and out.position is None
+    bad = JointCommand(torque=np.full(9, np.inf))
+    out = layer.command(1, 0.0, robot_obs(dq=dq), camera_obs(), constant(bad))
+    np.testing.assert_allclose(out.torque, -SafetyConfig().hold_damping_Nms_per_rad * dq)
+    out = layer.command(2, 0.0, robot_obs(dq=dq), camera_obs(), lambda *a: 1 / 0)
+    np.testing.assert_allclose(out.torque, -SafetyConfig().hold_damping_Nms_per_rad * dq)
+    counts = layer.counts
+    assert (counts.bad_robot_observation, counts.bad_command, counts.policy_error) == (1, 1, 1)
+
+
+@pytest.mark.parametrize(
+    ("camera", "now_s"),
+    [
+        (camera_obs(confidence=0.0), 0.0),
+        (camera_obs(stamp=0.0), 0.6),  # pose older than 0.5 s
+        (camera_obs(position=(np.nan, 0.0, 0.03)), 0.0),
+    ],
+)
+def test_lost_tracking_holds_the_joints(camera, now_s):
+    layer = SafetyLayer()
+    feed_forward = JointCommand(torque=np.full(9, 0.05))
+    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(feed_forward))
+    q_now = robot.JOINT_POS_DEFAULT_RAD + 0.02
+    called = []
+    out = layer.command(1, now_s, robot_obs(q_now), camera, lambda *a: called.append(1))
+    assert not called, "no new motion while tracking is lost"
+    np.testing.assert_allclose(out.position, q_now)
+    np.testing.assert_allclose(out.torque, 0.05)
+    assert layer.counts.tracking_lost == 1
+
+
+def test_a_jumping_pose_is_lost_until_it_is_confirmed():
+    layer = SafetyLayer()
+    act = constant(JointCommand(torque=np.zeros(9)))
+    layer.command(0, 0.0, robot_obs(), camera_obs((0.0, 0.0, 0.03), 0.0), act)
+    jumped = layer.command(100, 0.1, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.1), act)
+    assert jumped.position is not None and layer.counts.tracking_lost == 1
+    confirmed = layer.command(200, 0.2, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.2), act)
+    assert confirmed.position is None and layer.counts.tracking_lost == 1
+    moving = layer.command(300, 0.3, robot_obs(), camera_obs((0.25, 0.0, 0.03), 0.3), act)
+    assert moving.position is None  # 5 cm in 0.1 s is within reach
+
+
+def test_slow_tick_repeats_the_last_safe_command():
+    layer = SafetyLayer()
+    first = JointCommand(torque=np.full(9, 0.01))
+    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(first))
+
+    def slow(*args):
+        time.sleep(0.01)
+        return JointCommand(torque=np.full(9, 0.2))
+
+    out = layer.command(1, 0.0, robot_obs(), camera_obs(), slow)
+    np.testing.assert_allclose(out.torque, 0.01)
+    assert layer.counts.slow_tick == 1
+    relaxed = SafetyLayer(SIMULATION_SAFETY)
+    np.testing.assert_allclose(relaxed.command(0, 0.0, robot_obs(), camera_obs(), slow).torque, 0.2)
+    assert relaxed.counts.slow_tick == 1
+
+
+class FaultyPlatform:
+    """Wraps the simulator and corrupts observations at chosen ticks."""
+
+    def __init__(self, nan_steps=(), lost_tracking_steps=()):
+        self._platform = trifinger_hrl.make_platform("sim")
+        self._nan, self._lost = set(nan_steps), set(lost_tracking_steps)
+        self.Action = self._platform.Action
+        self.get_timestamp_ms = self._platform.get_timestamp_ms
+        self.max_torque = 0.0
+
+    def append_desired_action(self, action):
+        self.max_torque = max(self.max_torque, float(np.max(np.abs(action.torque))))
+        return self._platform.append_desired_action(action)
+
+    def get_robot_observation(self, t):
+        obs = self._platform.get_robot_observation(t)
+        if t in self._nan:
+            return types.SimpleNamespace(
+                position=np.full(9, np.nan), velocity=obs.velocity, torque=obs.torque
+            )
+        return obs
+
+    def get_camera_observation(self, t):
+        obs = self._platform.get_camera_observation(t)
+        if t in self._lost:
+            return camera_obs(confidence=0.0, stamp=obs.cameras[0].timestamp)
+        return obs
+
+
+def test_faults_in_an_episode_cause_holds_not_exceptions():
+    lost = range(2500, 4500)  # 2 s without tracking, while the cube is carried
+    platform = FaultyPlatform(nan_steps=[800, 801, 5000], lost_tracking_steps=lost)
+    policy = trifinger_hrl.load_policy("default")
+    result = run_episode(
+        policy, TRAJECTORY, platform, n_steps=9000, safety_config=SIMULATION_SAFETY
+    )
+    counts = result.interventions
+    assert counts.bad_robot_observation == 3
+    assert counts.tracking_lost == len(lost)
+    assert platform.max_torque <= robot.TORQUE_LIMIT_NM
+    final = result.trace.cube_pos_world_m[-1]
+    assert np.linalg.norm(final - TRAJECTORY.goals_world_m[-1]) < 0.02  # and it still gets there
+
+
+def standin_env(**extra):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(STANDIN), env.get("PYTHONPATH", "")])
+    env.update(extra)
+    return env
+
+
+def test_real_backend_loads_no_simulator_code(tmp_path):
+    script = f"""
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('pybullet', 'trifinger_simulation'):
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+from trifinger_hrl.cli import main
+code = main(['run', '[[0, [0, 0, 0.06]]]', '--steps', '300', '--log', r'{tmp_path / "log.npz"}'])
+assert code == 0, code
+assert 'pybullet' not in sys.modules and 'trifinger_simulation' not in sys.modules
+print('no simulator')
+"""
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        env=standin_env(TRIFINGER_STANDIN_STATIC="1"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "no simulator" in proc.stdout and (tmp_path / "log.npz").is_file()
+
+
+@pytest.mark.slow
+def test_full_run_against_standin_robot(tmp_path):
+    """./run on the 'real' backend, a whole 120 000-tick episode, as on the robot."""
+    from trifinger_hrl.evaluation.tick_log import load_tick_log
+    from trifinger_hrl.task import sample_trajectory
+
+    trajectory = sample_trajectory(3)
+    log = tmp_path / "run.npz"
+    proc = subprocess.run(
+        [str(REPO / "run"), trajectory.to_json(), "--log", str(log)],
+        env=standin_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "120000 actions, 0 unsafe" in proc.stdout
+    data = load_tick_log(log)
+    assert len(data["t"]) == robot.EPISODE_STEPS
+    assert np.max(np.abs(data["command_torque"])) <= robot.TORQUE_LIMIT_NM
+    targets = data["command_position"]
+    finite = np.isfinite(targets)
+    assert np.all(
+        targets[finite] >= np.broadcast_to(robot.JOINT_POS_LOW_RAD, targets.shape)[finite]
+    )
+    assert np.all(
+        targets[finite] <= np.broadcast_to(robot.JOINT_POS_HIGH_RAD, targets.shape)[finite]
+    )
+    final_error = np.linalg.norm(data["object_position"][-1] - trajectory.goals_world_m[-1])
+    assert final_error < 0.03
