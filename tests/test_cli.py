@@ -141,3 +141,35 @@ def test_help_lists_commands():
     for name in ("demo", "evaluate", "replay", "bench", "figures"):
         assert name in proc.stdout
     assert os.access(REPO / "evaluate_policy.py", os.X_OK)
+
+
+def test_run_rejects_bad_input(tmp_path):
+    log = tmp_path / "log.npz"
+    runner = str(REPO / "run")
+    assert_bad_input(run(runner, BAD, "--backend", "sim", "--log", str(log)), "outside the arena")
+    assert_bad_input(run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path), "no goal.json")
+    (tmp_path / "goal.json").write_text('{"goal": [[0, [0, 0, 0.05]], [0, [0, 0, 0.05]]]}')
+    proc = run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path)
+    assert_bad_input(proc, "step 1: time 0 is not after")
+    proc = run(runner, "[[0, [0, 0, 0.05]]]", "--backend", "sim", "--log", str(tmp_path / "x" / "l.npz"))
+    assert_bad_input(proc, "folder for the log does not exist")
+    assert_bad_input(run(runner, "[[0, [0, 0, 0.05]]]", "--action-log", "a.p"), "only for --backend sim")
+    assert_bad_input(run(runner, "[[0, [0, 0, 0.05]]]", "--log", str(log)), "robot_fingers")
+    assert not log.exists()
+
+
+def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
+    (tmp_path / "goal.json").write_text('{"goal": [[0, [0.0, 0.0, 0.06]]]}')
+    proc = run(str(REPO / "run"), "--backend", "sim", "--steps", "1200", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "safety interventions:" in proc.stdout and "score:" in proc.stdout
+    log = tmp_path / "run_log.npz"
+    proc = cli("plot-log", str(log))
+    assert proc.returncode == 0, proc.stderr
+    assert log.with_suffix(".png").stat().st_size > 10_000
+    not_a_log = tmp_path / "other.npz"
+    import numpy as np
+
+    np.savez(not_a_log, x=np.zeros(3))
+    assert_bad_input(cli("plot-log", str(not_a_log)), "is not a tick log")
+    assert_bad_input(cli("plot-log", str(tmp_path / "missing.npz")), "log not found")

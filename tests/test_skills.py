@@ -89,3 +89,22 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
         trifinger_hrl.load_policy("hold"), TRAJECTORY, trifinger_hrl.make_platform("sim"), 12000
     )
     assert result.score > 3 * hold.score  # scores are negative: far less cost than holding
+
+
+def test_settings_override_nested_fields_and_reject_bad_ones():
+    from trifinger_hrl.skills.grasp_and_carry import SettingError
+
+    policy = trifinger_hrl.load_policy("heuristic", ["timing.anticipation_s=0.3", "grasp_s=0.5"])
+    assert policy.skills.config.timing.anticipation_s == 0.3
+    assert policy.skills.config.grasp_s == 0.5
+    for bad, needle in [
+        ("nope=1", "'nope' is not one of"),
+        ("timing.anticipation_s=soon", "is not a float"),
+        ("carry_mode=teleport", "carry_mode must be one of"),
+        ("grasp_s", "name=value"),
+        ("timing=1", "cannot be set"),
+    ]:
+        with pytest.raises(SettingError, match=needle):
+            trifinger_hrl.load_policy("heuristic", [bad])
+    with pytest.raises(ValueError, match="takes no settings"):
+        trifinger_hrl.load_policy("hold", ["grasp_s=1"])

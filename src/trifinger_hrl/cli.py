@@ -16,10 +16,12 @@ from trifinger_hrl.evaluation.tick_log import InvalidLogError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
 from trifinger_hrl.platform.factory import PLATFORM_KINDS, PlatformUnavailableError
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
+from trifinger_hrl.skills.grasp_and_carry import SettingError
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
 
 EXIT_BAD_INPUT = 2
 _USER_ERRORS = (
+    SettingError,
     InvalidTrajectoryError,
     UnknownPolicyError,
     PlatformUnavailableError,
@@ -72,7 +74,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.evaluate import evaluate, seeded_trajectories
 
     _check_steps(args)
-    load_policy(args.policy)
+    settings = tuple(args.set)
+    load_policy(args.policy, settings)
     if args.trajectories is not None:
         trajectories = [(None, t) for t in load_trajectory_set(args.trajectories)]
     else:
@@ -86,7 +89,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             "add --no-replay to run shorter ones"
         )
     report = evaluate(
-        args.policy, trajectories, args.out, workers=args.workers, replay=replay, n_steps=args.steps
+        args.policy,
+        trajectories,
+        args.out,
+        workers=args.workers,
+        replay=replay,
+        n_steps=args.steps,
+        settings=settings,
     )
     s = report.summary
     print(f"episodes: {s.n}  workers: {report.workers}  wall: {report.wall_s:.0f} s")
@@ -216,6 +225,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default="eval", help="output folder (default eval/)")
     ev.add_argument("--no-replay", action="store_true", help="skip the official replay check")
     ev.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    ev.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="skill setting, repeatable, e.g. timing.anticipation_s=0.3",
+    )
     ev.set_defaults(func=cmd_evaluate)
 
     rp = sub.add_parser("replay", help="re-score an action log with the official replay")

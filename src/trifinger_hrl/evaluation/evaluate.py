@@ -37,6 +37,7 @@ class EpisodeJob:
     out_dir: str
     replay: bool
     n_steps: int = robot.EPISODE_STEPS
+    settings: tuple[str, ...] = ()
 
 
 def run_job(job: EpisodeJob) -> EpisodeReport:
@@ -47,7 +48,11 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     plot_path = out_dir / f"episode_{job.index:02d}.png"
     platform = make_platform("sim")
     result = run_episode(
-        load_policy(job.policy), trajectory, platform, job.n_steps, safety_config=SIMULATION_SAFETY
+        load_policy(job.policy, job.settings),
+        trajectory,
+        platform,
+        job.n_steps,
+        safety_config=SIMULATION_SAFETY,
     )
     platform.store_action_log(str(log_path))
     del platform  # its action log holds ~1 GB; free it before the replay loads the file
@@ -85,14 +90,15 @@ def evaluate(
     replay: bool = True,
     n_steps: int = robot.EPISODE_STEPS,
     progress: bool = True,
+    settings: tuple[str, ...] = (),
 ) -> EvaluationReport:
     """Run every trajectory, write ``report.json``/``report.md`` and return the report."""
-    load_policy(policy)  # fail fast on an unknown name, before any process starts
+    load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     workers = max(1, min(workers or os.cpu_count() or 1, len(trajectories)))
     jobs = [
-        EpisodeJob(i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps)
+        EpisodeJob(i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps, settings)
         for i, (seed, traj) in enumerate(trajectories)
     ]
     start = time.perf_counter()

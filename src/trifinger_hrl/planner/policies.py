@@ -7,7 +7,7 @@ A policy turns, every 1 kHz tick, the platform's observations into a
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.task import Trajectory, parse_trajectory
@@ -55,18 +55,24 @@ class HoldPolicy(Policy):
         return JointCommand.hold()
 
 
-def _heuristic(carry_mode: str) -> Callable[[], Policy]:
-    def make() -> Policy:
+def _hold(settings: Sequence[str]) -> Policy:
+    if settings:
+        raise UnknownPolicyError("policy 'hold' takes no settings")
+    return HoldPolicy()
+
+
+def _heuristic(carry_mode: str) -> Callable[[Sequence[str]], Policy]:
+    def make(settings: Sequence[str]) -> Policy:
         from trifinger_hrl.planner.heuristic import HeuristicPolicy
         from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 
-        return HeuristicPolicy(SkillConfig(carry_mode=carry_mode))
+        return HeuristicPolicy(SkillConfig(carry_mode=carry_mode).with_settings(settings))
 
     return make
 
 
-_FACTORIES: dict[str, Callable[[], Policy]] = {
-    "hold": HoldPolicy,
+_FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
+    "hold": _hold,
     "heuristic-position": _heuristic("position"),
     "heuristic-force": _heuristic("force"),
 }
@@ -86,8 +92,8 @@ def resolve_policy_name(name: str) -> str:
     return _ALIASES.get(name, name)
 
 
-def load_policy(name: str = "default") -> Policy:
-    """Create a fresh policy by name.
+def load_policy(name: str = "default", settings: Sequence[str] = ()) -> Policy:
+    """Create a fresh policy by name, optionally with ``"name=value"`` skill settings.
 
     Raises:
         UnknownPolicyError: for an unknown name; the message lists the known ones.
@@ -97,4 +103,4 @@ def load_policy(name: str = "default") -> Policy:
         raise UnknownPolicyError(
             f"unknown policy {name!r}; known policies: {', '.join(known_policies())}"
         )
-    return factory()
+    return factory(tuple(settings))

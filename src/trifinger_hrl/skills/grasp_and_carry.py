@@ -21,8 +21,9 @@ Phases::
 
 from __future__ import annotations
 
+import dataclasses
 import enum
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,6 +89,49 @@ class SkillConfig:
     def __post_init__(self) -> None:
         if self.carry_mode not in CARRY_MODES:
             raise ValueError(f"carry_mode must be one of {CARRY_MODES}, got {self.carry_mode!r}")
+
+    def with_settings(self, settings: Sequence[str]) -> SkillConfig:
+        """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.
+
+        Raises:
+            SettingError: for an unknown name or a value of the wrong type.
+        """
+        config = self
+        for setting in settings:
+            name, sep, value = setting.partition("=")
+            if not sep:
+                raise SettingError(f"setting {setting!r} is not of the form name=value")
+            config = _replace_path(config, name.strip().split("."), value.strip(), setting)
+        return config
+
+
+class SettingError(ValueError):
+    """A ``name=value`` setting that does not fit ``SkillConfig``."""
+
+
+def _replace_path(config, path: list[str], value: str, setting: str):
+    fields = {f.name: f for f in dataclasses.fields(config)}
+    if path[0] not in fields:
+        known = ", ".join(sorted(fields))
+        raise SettingError(f"unknown setting {setting!r}; {path[0]!r} is not one of: {known}")
+    current = getattr(config, path[0])
+    if len(path) > 1:
+        if not dataclasses.is_dataclass(current):
+            raise SettingError(f"unknown setting {setting!r}: {path[0]!r} has no fields")
+        new = _replace_path(current, path[1:], value, setting)
+    else:
+        if dataclasses.is_dataclass(current) or isinstance(current, tuple):
+            raise SettingError(f"setting {setting!r}: {path[0]!r} cannot be set from the command line")
+        try:
+            new = type(current)(value)
+        except ValueError:
+            raise SettingError(
+                f"setting {setting!r}: {value!r} is not a {type(current).__name__}"
+            ) from None
+    try:
+        return dataclasses.replace(config, **{path[0]: new})
+    except ValueError as err:
+        raise SettingError(f"setting {setting!r}: {err}") from None
 
 
 @dataclass
