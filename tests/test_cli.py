@@ -147,13 +147,19 @@ def test_run_rejects_bad_input(tmp_path):
     log = tmp_path / "log.npz"
     runner = str(REPO / "run")
     assert_bad_input(run(runner, BAD, "--backend", "sim", "--log", str(log)), "outside the arena")
-    assert_bad_input(run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path), "no goal.json")
+    assert_bad_input(
+        run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path), "no goal.json"
+    )
     (tmp_path / "goal.json").write_text('{"goal": [[0, [0, 0, 0.05]], [0, [0, 0, 0.05]]]}')
     proc = run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path)
     assert_bad_input(proc, "step 1: time 0 is not after")
-    proc = run(runner, "[[0, [0, 0, 0.05]]]", "--backend", "sim", "--log", str(tmp_path / "x" / "l.npz"))
+    proc = run(
+        runner, "[[0, [0, 0, 0.05]]]", "--backend", "sim", "--log", str(tmp_path / "x" / "l.npz")
+    )
     assert_bad_input(proc, "folder for the log does not exist")
-    assert_bad_input(run(runner, "[[0, [0, 0, 0.05]]]", "--action-log", "a.p"), "only for --backend sim")
+    assert_bad_input(
+        run(runner, "[[0, [0, 0, 0.05]]]", "--action-log", "a.p"), "only for --backend sim"
+    )
     assert_bad_input(run(runner, "[[0, [0, 0, 0.05]]]", "--log", str(log)), "robot_fingers")
     assert not log.exists()
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from trifinger_hrl import robot
+from trifinger_hrl.evaluation.analysis import cost_breakdown
 from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.plots import plot_tracking
 from trifinger_hrl.evaluation.replay import replay_log
@@ -72,6 +73,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         replay_wall_s=0.0 if replay is None else replay.wall_s,
         commands_over_limits=result.commands_over_limits,
         drops=result.drops,
+        cost=cost_breakdown(result.trace, trajectory),
         action_log=log_path.name,
         plot=plot_path.name,
     )

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from trifinger_hrl.evaluation.analysis import CostBreakdown
+
 
 @dataclass(frozen=True)
 class EpisodeReport:
@@ -21,6 +23,7 @@ class EpisodeReport:
     replay_wall_s: float
     commands_over_limits: int
     drops: int
+    cost: CostBreakdown
     action_log: str
     plot: str
 
@@ -79,6 +82,19 @@ class EvaluationReport:
                 f"| {e.index} | {seed} | {e.score:.0f} | {replay} | {ok} | "
                 f"{e.commands_over_limits} | {e.drops} | {e.wall_s:.0f} |"
             )
+        lines += [
+            "",
+            "Where the cost goes (mean per episode; see `evaluation/analysis.py`):",
+            "",
+            "| startup | transit xy | transit z | steady xy | steady z |",
+            "|---:|---:|---:|---:|---:|",
+            "| "
+            + " | ".join(
+                f"{np.mean([getattr(e.cost, name) for e in self.episodes]):.0f}"
+                for name in ("startup", "transit_xy", "transit_z", "steady_xy", "steady_z")
+            )
+            + " |",
+        ]
         failed = [e for e in self.episodes if e.replay_verified is False]
         if failed:
             lines += ["", "## Rejected replays", ""]

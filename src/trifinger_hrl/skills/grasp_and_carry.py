@@ -121,7 +121,9 @@ def _replace_path(config, path: list[str], value: str, setting: str):
         new = _replace_path(current, path[1:], value, setting)
     else:
         if dataclasses.is_dataclass(current) or isinstance(current, tuple):
-            raise SettingError(f"setting {setting!r}: {path[0]!r} cannot be set from the command line")
+            raise SettingError(
+                f"setting {setting!r}: {path[0]!r} cannot be set from the command line"
+            )
         try:
             new = type(current)(value)
         except ValueError:
