@@ -122,7 +122,7 @@ def test_replay_command(tmp_path):
 def test_bench_prints_both_timings():
     proc = cli("bench", "--ticks", "300")
     assert proc.returncode == 0, proc.stderr
-    assert "policy tick" in proc.stdout and "simulator step" in proc.stdout
+    assert "control tick" in proc.stdout and "simulator step" in proc.stdout
     ratio = float(proc.stdout.strip().splitlines()[-1].split()[-1])
     assert ratio > 0
     assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")

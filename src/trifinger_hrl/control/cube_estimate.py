@@ -53,7 +53,7 @@ class CubeStateEstimator:
         held: bool,
     ) -> np.ndarray:
         """Estimate of the cube position at step ``t`` [m]."""
-        centroid = tip_pos_world.mean(axis=0)
+        centroid = tip_pos_world.sum(axis=0) / 3.0
         self._history[t % len(self._history)] = centroid
         self.new_frame = camera_timestamp != self._last_timestamp
         if self.new_frame:

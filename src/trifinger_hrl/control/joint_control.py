@@ -15,18 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trifinger_hrl import robot
 from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.platform.command import clip_torque
 
 
 @dataclass(frozen=True)
 class TipImpedanceGains:
     stiffness_N_per_m: float = 250.0
     damping_Ns_per_m: float = 4.0
-
-
-def clip_torque(torque_Nm: np.ndarray) -> np.ndarray:
-    return np.clip(torque_Nm, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM)
 
 
 def tip_velocities(jacobians: np.ndarray, dq_radps: np.ndarray) -> np.ndarray:

@@ -15,9 +15,18 @@ import pinocchio as pin
 import robot_properties_fingers
 
 from trifinger_hrl import robot
+from trifinger_hrl.platform.command import clip_joint_targets
 
 URDF_PATH = Path(robot_properties_fingers.__file__).parent / "urdf" / "pro" / "trifingerpro.urdf"
 TIP_FRAMES = ("finger_tip_link_0", "finger_tip_link_120", "finger_tip_link_240")
+_EYE3 = np.eye(3)
+
+
+def dls_joint_step(jacobians: np.ndarray, tip_residual: np.ndarray, damping: float = 1e-4):
+    """Joint step [rad] (9,) ``Δq_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹ e_i`` for (3, 3, 3) blocks ``J_i``."""
+    jac_t = jacobians.transpose(0, 2, 1)
+    weights = np.linalg.solve(jacobians @ jac_t + damping * _EYE3, tip_residual[:, :, None])
+    return (jac_t @ weights).ravel()
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,19 @@ class TriFingerKinematics:
         """Inverse dynamics τ = M(q) a + C(q, v) v + g(q) [N·m]."""
         return pin.rnea(self.model, self.data, q_rad, v_radps, a_radps2).copy()
 
+    def ik_step(
+        self, tip_targets_world: np.ndarray, q_rad: np.ndarray, damping: float = 1e-4
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One damped-least-squares step per finger, clipped to the joint limits.
+
+        ``Δq_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹ (x_target,i − x_i(q))``. Returns the new joints
+        and the fingertip error ‖x_target − x(q)‖ [m] *before* the step.
+        """
+        tips, jacobians = self.tips_and_jacobians(q_rad)
+        residual = tip_targets_world - tips
+        q_new = clip_joint_targets(q_rad + dls_joint_step(jacobians, residual, damping))
+        return q_new, np.sqrt(np.einsum("ij,ij->i", residual, residual))
+
     def inverse_kinematics(
         self,
         tip_targets_world: np.ndarray,
@@ -87,26 +109,17 @@ class TriFingerKinematics:
         max_iterations: int = 10,
         damping: float = 1e-4,
     ) -> IKResult:
-        """Damped least squares per finger: Δq_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹ e_i, clipped to limits.
+        """Repeated ``ik_step`` until every fingertip is within ``tolerance_m``.
 
         Converges quadratically near a solution; an unreachable target ends at the
         closest configuration found and reports ``success=False``.
         """
         targets = np.asarray(tip_targets_world, dtype=float).reshape(3, 3)
-        q = np.clip(
-            np.array(q_init_rad, dtype=float), robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD
-        )
-        error = np.full(3, np.inf)
-        for iteration in range(1, max_iterations + 1):
-            tips, jacobians = self.tips_and_jacobians(q)
-            residual = targets - tips
-            error = np.linalg.norm(residual, axis=1)
+        q = clip_joint_targets(np.array(q_init_rad, dtype=float))
+        for iteration in range(max_iterations):
+            q_next, error = self.ik_step(targets, q, damping)
             if np.all(error < tolerance_m):
-                return IKResult(q, error, iteration - 1, True)
-            for finger in range(3):
-                jac = jacobians[finger]
-                step = jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(3), residual[finger])
-                q[3 * finger : 3 * finger + 3] += step
-            q = np.clip(q, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+                return IKResult(q, error, iteration, True)
+            q = q_next
         error = np.linalg.norm(targets - self.tip_positions(q), axis=1)
         return IKResult(q, error, max_iterations, bool(np.all(error < tolerance_m)))

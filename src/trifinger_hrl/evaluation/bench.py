@@ -1,9 +1,10 @@
 """Control cost per 1 kHz tick beside the simulator's own step, measured in one run.
 
 Every tick is timed twice with ``perf_counter``: the platform step
-(``append_desired_action`` plus reading the observations) and the policy
-(``act`` plus ``to_platform_action``). Both run in the same process at the same
-time, so machine noise affects them alike and their ratio is meaningful.
+(``append_desired_action`` plus reading the observations) and the control tick
+(the safety layer around ``policy.act``, plus ``to_platform_action``). Both run
+in the same process at the same time, so machine noise affects them alike and
+their ratio is meaningful.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from tqdm import tqdm
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer
 from trifinger_hrl.task import Trajectory
 
 
@@ -49,13 +51,13 @@ class BenchResult:
             f"{'':22s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
         ]
         for name, times in (
-            ("policy tick", self.policy_tick),
+            ("control tick", self.policy_tick),
             ("simulator step", self.simulator_step),
         ):
             rows.append(
                 f"{name:22s}{times.median_us:12.1f}{times.p99_us:10.1f}{times.max_us:10.0f}"
             )
-        rows.append(f"ratio policy/simulator (median): {self.median_ratio:.3f}")
+        rows.append(f"ratio control/simulator (median): {self.median_ratio:.3f}")
         return "\n".join(rows)
 
 
@@ -65,6 +67,7 @@ def bench_policy(
     platform = make_platform("sim")
     policy = load_policy(policy_name)
     policy.reset(trajectory)
+    safety = SafetyLayer(SIMULATION_SAFETY)
     policy_s = np.empty(ticks)
     sim_s = np.empty(ticks)
     action = to_platform_action(platform, JointCommand.hold())
@@ -76,7 +79,9 @@ def bench_policy(
         robot_obs = platform.get_robot_observation(t)
         camera_obs = platform.get_camera_observation(t)
         middle = time.perf_counter()
-        action = to_platform_action(platform, policy.act(t, robot_obs, camera_obs))
+        now_s = platform.get_timestamp_ms(t) / 1000.0
+        command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
+        action = to_platform_action(platform, command)
         end = time.perf_counter()
         sim_s[k] = middle - start
         policy_s[k] = end - middle

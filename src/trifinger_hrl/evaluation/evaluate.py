@@ -115,10 +115,13 @@ def evaluate(
             bar.set_postfix(last_score=f"{report.score:.0f}")
     reports.sort(key=lambda r: r.index)
     verified = None if not replay else all(r.replay_verified for r in reports)
+    name = (
+        policy
+        if policy == resolve_policy_name(policy)
+        else f"{policy} ({resolve_policy_name(policy)})"
+    )
     evaluation = EvaluationReport(
-        policy=f"{policy} ({resolve_policy_name(policy)})"
-        if policy != resolve_policy_name(policy)
-        else policy,
+        policy=" ".join([name, *settings]),
         workers=workers,
         wall_s=time.perf_counter() - start,
         summary=Summary.of([r.score for r in reports]),

@@ -39,13 +39,28 @@ class JointCommand:
         return cls(torque=np.zeros(robot.N_JOINTS), position=np.array(position_rad, dtype=float))
 
 
+_TORQUE_HIGH_NM = np.full(robot.N_JOINTS, robot.TORQUE_LIMIT_NM)
+_TORQUE_LOW_NM = -_TORQUE_HIGH_NM
+
+
+def clip_torque(torque_Nm: np.ndarray) -> np.ndarray:
+    """Torques into ±``TORQUE_LIMIT_NM`` (``np.clip`` is slower for 9 values)."""
+    return np.minimum(np.maximum(torque_Nm, _TORQUE_LOW_NM), _TORQUE_HIGH_NM)
+
+
+def clip_joint_targets(
+    position_rad: np.ndarray,
+    low_rad: np.ndarray = robot.JOINT_POS_LOW_RAD,
+    high_rad: np.ndarray = robot.JOINT_POS_HIGH_RAD,
+) -> np.ndarray:
+    """Joint positions into ``[low_rad, high_rad]`` (default: the joint limits)."""
+    return np.minimum(np.maximum(position_rad, low_rad), high_rad)
+
+
 def clip_to_limits(command: JointCommand) -> JointCommand:
     """Torques into ±``TORQUE_LIMIT_NM``, joint targets into the joint limits."""
-    torque = np.clip(command.torque, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM)
-    position = None
-    if command.position is not None:
-        position = np.clip(command.position, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
-    return JointCommand(torque=torque, position=position)
+    position = None if command.position is None else clip_joint_targets(command.position)
+    return JointCommand(torque=clip_torque(command.torque), position=position)
 
 
 def _action_factory(platform):

@@ -22,6 +22,7 @@ Every intervention is counted in ``InterventionCounts``.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -29,7 +30,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 
 ActFunction = Callable[[int, object, object], JointCommand]
 
@@ -73,7 +74,11 @@ class InterventionCounts:
 
 
 def _finite(*arrays) -> bool:
-    return all(np.all(np.isfinite(a)) for a in arrays)
+    """All entries finite (a sum is NaN or inf as soon as one entry is; cheaper than isfinite)."""
+    total = 0.0
+    for values in arrays:
+        total += float(values.sum()) if isinstance(values, np.ndarray) else float(np.sum(values))
+    return math.isfinite(total)
 
 
 class TrackingMonitor:
@@ -90,12 +95,12 @@ class TrackingMonitor:
     def ok(self, now_s: float, camera_observation) -> bool:
         pose = camera_observation.filtered_object_pose
         stamp = float(camera_observation.cameras[0].timestamp)
+        if pose.confidence <= 0.0 or not now_s - stamp <= self.config.max_pose_age_s:
+            return False  # (also catches a NaN timestamp)
         position = np.asarray(pose.position, dtype=float)
-        if pose.confidence <= 0.0 or not _finite(position, pose.orientation, stamp):
+        if not _finite(position, pose.orientation):
             return False
-        if now_s - stamp > self.config.max_pose_age_s:
-            return False
-        if stamp != self._last_stamp:  # a new frame: check it against the last trusted one
+        if stamp != self._last_stamp:  # a new frame: check it, then trust it until the next
             self._last_stamp = stamp
             self._ok = self._plausible(position, stamp)
         return self._ok
@@ -128,6 +133,8 @@ class SafetyLayer:
         self.tracking = TrackingMonitor(config)
         self._last_safe: JointCommand | None = None
         self._hold_position: np.ndarray | None = None
+        self._soft_low = robot.JOINT_POS_LOW_RAD + config.joint_soft_margin_rad
+        self._soft_high = robot.JOINT_POS_HIGH_RAD - config.joint_soft_margin_rad
 
     def command(
         self, t: int, now_s: float, robot_observation, camera_observation, act: ActFunction
@@ -170,38 +177,36 @@ class SafetyLayer:
         """Limit guard, velocity damping and clipping of a finite command."""
         cfg = self.config
         torque = np.array(command.torque, dtype=float)
-        position = None if command.position is None else np.array(command.position, dtype=float)
-        over = np.any(np.abs(torque) > robot.TORQUE_LIMIT_NM)
+        position = command.position
+        over = np.abs(torque).max() > robot.TORQUE_LIMIT_NM
         if position is not None:
-            over |= np.any(position < robot.JOINT_POS_LOW_RAD) or np.any(
-                position > robot.JOINT_POS_HIGH_RAD
+            over = over or bool(
+                (position < robot.JOINT_POS_LOW_RAD).any()
+                or (position > robot.JOINT_POS_HIGH_RAD).any()
             )
+            position = clip_joint_targets(position, self._soft_low, self._soft_high)
         self.counts.command_over_limits += int(over)
 
-        soft_low = robot.JOINT_POS_LOW_RAD + cfg.joint_soft_margin_rad
-        soft_high = robot.JOINT_POS_HIGH_RAD - cfg.joint_soft_margin_rad
-        pushing_out = ((q > soft_high) & (torque > 0.0)) | ((q < soft_low) & (torque < 0.0))
-        if np.any(pushing_out):
+        pushing_out = ((q > self._soft_high) & (torque > 0.0)) | (
+            (q < self._soft_low) & (torque < 0.0)
+        )
+        if pushing_out.any():
             self.counts.joint_limit_guard += 1
             torque[pushing_out] = 0.0
-        if position is not None:
-            position = np.clip(position, soft_low, soft_high)
-
-        fast = np.abs(dq) > cfg.velocity_threshold_radps
-        if np.any(fast):
+        if np.abs(dq).max() > cfg.velocity_threshold_radps:
+            fast = np.abs(dq) > cfg.velocity_threshold_radps
             self.counts.velocity_damping += 1
             torque[fast] -= cfg.velocity_damping_Nms_per_rad * dq[fast]
-        torque = np.clip(torque, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM)
-        return JointCommand(torque=torque, position=position)
+        return JointCommand(torque=clip_torque(torque), position=position)
 
     def _damped_hold(self, dq: np.ndarray) -> JointCommand:
         torque = -self.config.hold_damping_Nms_per_rad * dq
-        return JointCommand(torque=np.clip(torque, -robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM))
+        return JointCommand(torque=clip_torque(torque))
 
     def _tracking_hold(self, q: np.ndarray, dq: np.ndarray) -> JointCommand:
         """Keep the joints where they were when tracking was lost, with the last feed-forward."""
         if self._hold_position is None:
-            self._hold_position = np.clip(q, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+            self._hold_position = clip_joint_targets(q)
         feed_forward = (
             np.zeros(robot.N_JOINTS) if self._last_safe is None else self._last_safe.torque
         )

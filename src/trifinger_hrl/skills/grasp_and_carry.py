@@ -14,7 +14,8 @@ Phases::
   estimated cube error. Grasp forces come from the QP for the wrench
   ``m (a_ref + g)``. ``carry_mode`` picks how the targets are tracked:
   ``"force"`` (task-space impedance + QP forces + gravity) or ``"position"``
-  (IK to joint targets for the platform PD, with the same feed-forward torques).
+  (joint targets for the platform PD from a damped least-squares step, with the
+  same feed-forward torques).
 - RELEASE: fingertips back off up and out; once the cube is still, APPROACH again
   with new contacts from the planner.
 """
@@ -33,14 +34,13 @@ from trifinger_hrl.control.cube_estimate import CubeStateEstimator
 from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
-    clip_torque,
     task_space_torque,
     tip_velocities,
 )
-from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.control.kinematics import TriFingerKinematics, dls_joint_step
 from trifinger_hrl.control.quintic import QuinticPath
 from trifinger_hrl.geometry import Contacts, cube_working_rotation, reduced_yaw
-from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming
 from trifinger_hrl.task import Trajectory
 
@@ -82,6 +82,7 @@ class SkillConfig:
     lost_contact_m: float = 0.025  # estimated cube slipped this far from the fingertips
     integral_gain_per_s: float = 1.5  # cube-error integral in the fingertip targets
     integral_limit_m: float = 0.02
+    qp_period_ticks: int = 10  # grasp forces re-solved at 100 Hz, held in between
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
@@ -173,7 +174,6 @@ class GraspAndCarry:
         self._plan: CarryPlan | None = None
         self._release: QuinticPath | None = None
         self._integral = np.zeros(3)
-        self._q_ik: np.ndarray | None = None
         self._previous_frame_pos: np.ndarray | None = None
         self._cube_still = False
 
@@ -241,7 +241,8 @@ class GraspAndCarry:
         start = self._grasp.cube_pos_world
         self._plan = CarryPlan(self.trajectory, time_s, start, self.config.timing)
         self._integral = np.zeros(3)
-        self._q_ik = None
+        self._forces = None
+        self._ticks_since_qp = 0
 
     def _start_release(self, time_s: float, tips: np.ndarray) -> None:
         self.drops += 1
@@ -295,30 +296,25 @@ class GraspAndCarry:
         cfg = self.config
         ref_pos, ref_vel, ref_acc = self._plan.evaluate(time_s)
         error = ref_pos - cube_est
-        self._integral = np.clip(
-            self._integral + cfg.integral_gain_per_s * error * robot.CONTROL_DT_S,
-            -cfg.integral_limit_m,
-            cfg.integral_limit_m,
+        integral = self._integral + cfg.integral_gain_per_s * robot.CONTROL_DT_S * error
+        self._integral = np.minimum(
+            np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m
         )
-        cube_cmd = ref_pos + self._integral
-        tip_ref = cube_cmd + self._grasp.tip_offsets_world
-        contacts = cube_est + self._grasp.tip_offsets_world
-        wrench = np.concatenate([robot.CUBE_MASS_KG * (ref_acc + GRAVITY_MPS2), np.zeros(3)])
-        forces = self.qp.solve(contacts, self._grasp.inward_normals_world, cube_est, wrench)
-        tip_vel_ref = np.broadcast_to(ref_vel, (3, 3))
+        tip_ref = ref_pos + self._integral + self._grasp.tip_offsets_world
+        if self._forces is None or self._ticks_since_qp >= cfg.qp_period_ticks:
+            contacts = cube_est + self._grasp.tip_offsets_world
+            wrench = np.concatenate([robot.CUBE_MASS_KG * (ref_acc + GRAVITY_MPS2), np.zeros(3)])
+            solution = self.qp.solve(contacts, self._grasp.inward_normals_world, cube_est, wrench)
+            self._forces = solution.forces_world_N
+            self._ticks_since_qp = 0
+        self._ticks_since_qp += 1
         if cfg.carry_mode == "force":
             torque = task_space_torque(
-                jacobians,
-                tips,
-                tip_vel,
-                tip_ref,
-                tip_vel_ref,
-                forces.forces_world_N,
-                gravity,
-                cfg.gains,
+                jacobians, tips, tip_vel, tip_ref, ref_vel, self._forces, gravity, cfg.gains
             )
             return JointCommand(torque=torque)
-        ik = self.kinematics.inverse_kinematics(tip_ref, q if self._q_ik is None else self._q_ik)
-        self._q_ik = ik.q_rad
-        feed_forward = np.einsum("fij,fi->fj", jacobians, forces.forces_world_N).ravel() + gravity
-        return JointCommand(torque=clip_torque(feed_forward), position=ik.q_rad)
+        # joint targets: one damped least-squares step from the measured joints, whose
+        # Jacobians this tick already has (the step is small: tracking error + squeeze)
+        q_ref = clip_joint_targets(q + dls_joint_step(jacobians, tip_ref - tips))
+        feed_forward = np.einsum("fij,fi->fj", jacobians, self._forces).ravel() + gravity
+        return JointCommand(torque=clip_torque(feed_forward), position=q_ref)
