@@ -238,6 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("log", help="action log written by store_action_log")
     rp.add_argument("trajectory", help="trajectory: JSON string or file")
     rp.set_defaults(func=cmd_replay)
+
     run = sub.add_parser("run", help="one episode on the real robot (or --backend sim)")
     run.add_argument("trajectory", nargs="?", help="JSON string or file (default: ./goal.json)")
     run.add_argument("--backend", choices=PLATFORM_KINDS, default="real", help="default: real")
@@ -252,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot_log.add_argument("--out", help="PNG path (default: next to the log)")
     plot_log.set_defaults(func=cmd_plot_log)
 
-    bench = sub.add_parser("bench", help="policy time per tick beside the simulator step")
+    bench = sub.add_parser("bench", help="control time per tick beside the simulator step")
     bench.add_argument("--policy", default="default", help=f"one of: {policies}")
     bench.add_argument("--ticks", type=int, default=20000, help="ticks to time (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="trajectory seed (default 0)")
