@@ -54,6 +54,12 @@ def test_bad_trajectories_are_rejected_with_step_and_reason(text, expected):
     assert expected in str(info.value)
 
 
+def test_long_json_text_is_not_taken_for_a_path():
+    text = sample_trajectory(0).to_json()
+    assert len(text) > 300  # longer than any file name may be
+    assert load_trajectory(text).to_official() == sample_trajectory(0).to_official()
+
+
 def test_missing_file_is_named():
     with pytest.raises(InvalidTrajectoryError, match="neither JSON text nor an existing file"):
         load_trajectory("no/such/file.json")

@@ -159,7 +159,7 @@ def load_trajectory(source: str | Path) -> Trajectory:
     """
     text = str(source)
     path = Path(text)
-    if len(text) < 4096 and path.is_file():
+    if _is_file(path):
         try:
             content = path.read_text()
         except (OSError, UnicodeDecodeError) as err:
@@ -170,6 +170,14 @@ def load_trajectory(source: str | Path) -> Trajectory:
             f"trajectory is neither JSON text nor an existing file: {text!r}"
         )
     return parse_trajectory_json(text)
+
+
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False for strings that cannot be paths (too long, NUL)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def sample_trajectory(seed: int) -> Trajectory:
