@@ -47,9 +47,10 @@ def test_evaluate_policy_rejects_bad_trajectory(tmp_path, trajectory, needle):
 
 def test_evaluate_policy_usage_and_missing_folder(tmp_path):
     assert_bad_input(run(sys.executable, "evaluate_policy.py"), "usage")
-    proc = run(
-        sys.executable, "evaluate_policy.py", "[[0, [0, 0, 0.05]]]", str(tmp_path / "no" / "log.p")
-    )
+    from trifinger_hrl.task import sample_trajectory
+
+    full = sample_trajectory(0).to_json()  # as the official runner passes it
+    proc = run(sys.executable, "evaluate_policy.py", full, str(tmp_path / "no" / "log.p"))
     assert_bad_input(proc, "does not exist")
 
 
