@@ -53,7 +53,7 @@ def test_torque_is_clipped_and_counted():
 def test_torque_towards_a_joint_limit_is_removed_near_the_limit():
     layer = SafetyLayer()
     q = robot.JOINT_POS_DEFAULT_RAD.copy()
-    q[1] = robot.JOINT_POS_HIGH_RAD[1] - 0.01  # inside the soft margin
+    q[1] = robot.JOINT_POS_HIGH_RAD[1] - 0.005  # inside the soft margin
     out = layer.command(
         0, 0.0, robot_obs(q), camera_obs(), constant(JointCommand(torque=np.full(9, 0.1)))
     )

@@ -37,7 +37,7 @@ ActFunction = Callable[[int, object, object], JointCommand]
 
 @dataclass(frozen=True)
 class SafetyConfig:
-    joint_soft_margin_rad: float = 0.05
+    joint_soft_margin_rad: float = 0.01  # 0.05 blocked goals near the arena edge
     velocity_threshold_radps: float = 6.0
     velocity_damping_Nms_per_rad: float = 0.03
     hold_damping_Nms_per_rad: float = 0.05
