@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from trifinger_hrl import robot
-from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix, skew
+from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
     computed_torque,
@@ -171,9 +171,6 @@ def test_grasp_matrix_maps_forces_to_wrench():
     np.testing.assert_allclose(wrench[:3], forces.sum(axis=0))
     torque = sum(np.cross(p - CENTER, f) for p, f in zip(POINTS, forces, strict=True))
     np.testing.assert_allclose(wrench[3:], torque)
-    np.testing.assert_allclose(
-        skew(np.array([1.0, 2, 3])) @ np.array([4.0, 5, 6]), np.cross([1, 2, 3], [4, 5, 6])
-    )
 
 
 @pytest.mark.parametrize(

@@ -44,12 +44,6 @@ def cube_working_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
     return rot_z(reduced_yaw(quat_xyzw))
 
 
-def tilt_rad(quat_xyzw: np.ndarray) -> float:
-    """Angle between the cube's most vertical axis and the world z axis."""
-    rot = Rotation.from_quat(quat_xyzw).as_matrix()
-    return float(math.acos(min(1.0, float(np.max(np.abs(rot[2, :]))))))
-
-
 @dataclass(frozen=True)
 class Contacts:
     """Three contacts in the cube's working frame.

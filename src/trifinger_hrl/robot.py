@@ -34,5 +34,4 @@ INITIAL_CUBE_POS_WORLD.setflags(write=False)
 EPISODE_STEPS = 120_000  # 2 min
 FIRST_GOAL_STEPS = 30_000
 GOAL_STEPS = 10_000
-CAMERA_PERIOD_STEPS = 100  # 10 Hz object pose
 CAMERA_DELAY_STEPS = 90  # pose arrives this many steps late

@@ -22,12 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: ``skew(a) @ b == a × b``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 _FORCE_ROWS = np.hstack([np.eye(3)] * 3)
 
 
