@@ -178,16 +178,32 @@ class FaultyPlatform:
         return obs
 
 
+class SlowAtTicks:
+    """Delegates to a policy but stalls for 10 ms at the given ticks."""
+
+    def __init__(self, policy, slow_steps):
+        self._policy, self._slow = policy, set(slow_steps)
+        self.drops = 0
+
+    def reset(self, trajectory):
+        self._policy.reset(trajectory)
+
+    def act(self, t, robot_observation, camera_observation):
+        if t in self._slow:
+            time.sleep(0.01)
+        return self._policy.act(t, robot_observation, camera_observation)
+
+
 def test_faults_in_an_episode_cause_holds_not_exceptions():
     lost = range(2500, 4500)  # 2 s without tracking, while the cube is carried
     platform = FaultyPlatform(nan_steps=[800, 801, 5000], lost_tracking_steps=lost)
-    policy = trifinger_hrl.load_policy("default")
-    result = run_episode(
-        policy, TRAJECTORY, platform, n_steps=9000, safety_config=SIMULATION_SAFETY
-    )
+    policy = SlowAtTicks(trifinger_hrl.load_policy("default"), slow_steps=[6000, 6001, 6002])
+    result = run_episode(policy, TRAJECTORY, platform, n_steps=9000, safety_config=SafetyConfig())
     counts = result.interventions
     assert counts.bad_robot_observation == 3
     assert counts.tracking_lost == len(lost)
+    assert counts.slow_tick >= 3  # (more if the machine itself stalls a tick)
+    assert counts.policy_error == counts.bad_command == 0
     assert platform.max_torque <= robot.TORQUE_LIMIT_NM
     final = result.trace.cube_pos_world_m[-1]
     assert np.linalg.norm(final - TRAJECTORY.goals_world_m[-1]) < 0.02  # and it still gets there
