@@ -40,6 +40,11 @@ class CubeStateEstimator:
         self._last_timestamp = None
 
     @property
+    def offset(self) -> np.ndarray | None:
+        """Current cube-centre-minus-fingertip-centroid offset [m], None when not held."""
+        return self._offset
+
+    @property
     def camera_position(self) -> np.ndarray | None:
         """Latest (delayed) camera position [m]."""
         return self._last_camera_pos

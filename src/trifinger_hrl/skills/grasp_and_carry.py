@@ -174,6 +174,8 @@ class GraspAndCarry:
         self._plan: CarryPlan | None = None
         self._release: QuinticPath | None = None
         self._integral = np.zeros(3)
+        self._forces: np.ndarray | None = None  # QP fingertip forces [N], (3, 3)
+        self._ticks_since_qp = 0
         self._previous_frame_pos: np.ndarray | None = None
         self._cube_still = False
 
@@ -198,7 +200,7 @@ class GraspAndCarry:
         if self.phase is Phase.APPROACH and self._grasp.legs[-1].done(time_s):
             self._enter(Phase.GRASP, time_s)
         if self.phase is Phase.GRASP and time_s - self.phase_start_s >= self.config.grasp_s:
-            self._start_carry(time_s, cube_est)
+            self._start_carry(time_s)
         if self.phase is Phase.CARRY and self._contact_lost():
             self._start_release(time_s, tips)
         if self.phase is Phase.RELEASE and self._release.done(time_s) and self._cube_still:
@@ -236,7 +238,7 @@ class GraspAndCarry:
             start, begin = target, begin + duration
         self._grasp = _Grasp(cube_pos, touch - cube_pos, -outward, legs)
 
-    def _start_carry(self, time_s: float, cube_est: np.ndarray) -> None:
+    def _start_carry(self, time_s: float) -> None:
         self._enter(Phase.CARRY, time_s)
         start = self._grasp.cube_pos_world
         self._plan = CarryPlan(self.trajectory, time_s, start, self.config.timing)
@@ -265,7 +267,7 @@ class GraspAndCarry:
 
     def _contact_lost(self) -> bool:
         """The camera says the cube moved away from where the fingertips hold it."""
-        offset = self.estimator._offset
+        offset = self.estimator.offset
         if offset is None:
             return False
         if self._grasp.camera_offset_at_grasp is None:
