@@ -11,6 +11,7 @@ from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.official import mct
 from trifinger_hrl.planner.policies import UnknownPolicyError
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 
 STEPS = 2000
 
@@ -47,7 +48,13 @@ def test_public_interface_loop(trajectory):
 
 def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, monkeypatch):
     platform = trifinger_hrl.make_platform("sim")
-    result = run_episode(trifinger_hrl.load_policy("hold"), trajectory, platform, n_steps=STEPS)
+    result = run_episode(
+        trifinger_hrl.load_policy("hold"),
+        trajectory,
+        platform,
+        n_steps=STEPS,
+        safety_config=SIMULATION_SAFETY,
+    )
     log_path = tmp_path / "log.p"
     platform.store_action_log(str(log_path))
 
@@ -81,7 +88,8 @@ def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, 
 
 def test_replay_rejects_short_log_without_patch(trajectory, tmp_path):
     platform = trifinger_hrl.make_platform("sim")
-    run_episode(trifinger_hrl.load_policy("hold"), trajectory, platform, n_steps=50)
+    hold = trifinger_hrl.load_policy("hold")
+    run_episode(hold, trajectory, platform, n_steps=50, safety_config=SIMULATION_SAFETY)
     platform.store_action_log(str(tmp_path / "short.p"))
     result = replay_log(tmp_path / "short.p", trajectory)
     assert not result.verified

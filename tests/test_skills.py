@@ -86,7 +86,11 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
     assert np.linalg.norm(cube[8500] - TRAJECTORY.goals_world_m[1]) < 0.01
     assert np.linalg.norm(cube[-1] - TRAJECTORY.goals_world_m[2]) < 0.01
     hold = run_episode(
-        trifinger_hrl.load_policy("hold"), TRAJECTORY, trifinger_hrl.make_platform("sim"), 12000
+        trifinger_hrl.load_policy("hold"),
+        TRAJECTORY,
+        trifinger_hrl.make_platform("sim"),
+        12000,
+        safety_config=SIMULATION_SAFETY,
     )
     assert result.score > 3 * hold.score  # scores are negative: far less cost than holding
 

@@ -59,6 +59,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         n_steps=args.steps,
         on_tick=recorder,
         progress=True,
+        safety_config=SIMULATION_SAFETY,
     )
     out.mkdir(parents=True, exist_ok=True)
     plot = plot_tracking(result.trace, out / "tracking.png", title=f"demo: {args.policy}")

@@ -71,17 +71,18 @@ def run_episode(
     n_steps: int = robot.EPISODE_STEPS,
     on_tick: TickHook | None = None,
     progress: bool = False,
-    safety_config: SafetyConfig | None = None,
+    *,
+    safety_config: SafetyConfig,
     score: bool = True,
 ) -> EpisodeResult:
     """Run ``n_steps`` ticks of ``policy`` on ``platform``; score them officially if ``score``.
 
-    ``safety_config`` defaults to the real robot's (watchdog enforced); simulated
-    runs pass ``SIMULATION_SAFETY``.
+    ``safety_config`` has no default on purpose: the real robot needs ``SafetyConfig()``
+    (watchdog enforced), the simulator ``SIMULATION_SAFETY`` (deterministic results).
     """
     official = trajectory.to_official()
     policy.reset(trajectory)
-    safety = SafetyLayer(safety_config or SafetyConfig())
+    safety = SafetyLayer(safety_config)
     cube_pos = np.empty((n_steps, 3))
     cost = np.zeros(n_steps)
     action = to_platform_action(platform, JointCommand.hold())
