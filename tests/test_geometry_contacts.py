@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from trifinger_hrl.geometry import cube_working_rotation, reduced_yaw, wrap_quarter_turn
+from trifinger_hrl.geometry import reduced_yaw, rot_z, wrap_quarter_turn
 from trifinger_hrl.planner.contact_space import (
     HALF_WIDTH_M,
     PERIMETER_REACH_FACES,
@@ -34,7 +34,7 @@ def test_yaw_is_reduced_modulo_quarter_turns():
 def test_yaw_with_a_different_face_up():
     lying = Rotation.from_euler("xz", [math.pi / 2, 0.3]).as_quat()
     assert reduced_yaw(lying) == pytest.approx(0.3)
-    rot = cube_working_rotation(quat(0.3))
+    rot = rot_z(reduced_yaw(quat(0.3)))  # the working frame
     np.testing.assert_allclose(rot[2], [0, 0, 1])
 
 

@@ -39,11 +39,6 @@ def reduced_yaw(quat_xyzw: np.ndarray) -> float:
     return wrap_quarter_turn(math.atan2(side[1], side[0]))
 
 
-def cube_working_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
-    """World-from-working-frame rotation: about z only, by the reduced yaw."""
-    return rot_z(reduced_yaw(quat_xyzw))
-
-
 @dataclass(frozen=True)
 class Contacts:
     """Three contacts in the cube's working frame.

@@ -39,7 +39,7 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, dls_joint_step
 from trifinger_hrl.control.quintic import QuinticPath
-from trifinger_hrl.geometry import Contacts, cube_working_rotation, reduced_yaw
+from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming
 from trifinger_hrl.task import Trajectory
@@ -185,7 +185,6 @@ class GraspAndCarry:
         q = np.asarray(robot_observation.position, dtype=float)
         dq = np.asarray(robot_observation.velocity, dtype=float)
         tips, jacobians = self.kinematics.tips_and_jacobians(q)
-        tip_vel = tip_velocities(jacobians, dq)
         gravity = self.kinematics.gravity(q)
         pose = camera_observation.filtered_object_pose
         held = self.phase is Phase.CARRY
@@ -209,9 +208,10 @@ class GraspAndCarry:
             self._start_approach(t, time_s, tips, pose)
 
         if self.phase is Phase.CARRY:
-            return self._carry_command(time_s, q, tips, tip_vel, jacobians, gravity, cube_est)
+            return self._carry_command(time_s, q, dq, tips, jacobians, gravity, cube_est)
         ref, vel_ref = self._free_tip_reference(time_s)
         squeeze = self._squeeze_force(time_s)
+        tip_vel = tip_velocities(jacobians, dq)
         torque = task_space_torque(
             jacobians, tips, tip_vel, ref, vel_ref, squeeze, gravity, self.config.gains
         )
@@ -227,7 +227,7 @@ class GraspAndCarry:
         cube_pos = np.array(pose.position, dtype=float)
         yaw = reduced_yaw(np.asarray(pose.orientation, dtype=float))
         contacts = self.choose_contacts(CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t)))
-        world_from_cube = cube_working_rotation(np.asarray(pose.orientation, dtype=float))
+        world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
         points, outward = contacts.in_world(cube_pos, world_from_cube)
         touch = points + outward * (cfg.tip_radius_m - cfg.squeeze_depth_m)
         pre = points + outward * (cfg.tip_radius_m + cfg.clearance_m)
@@ -292,9 +292,7 @@ class GraspAndCarry:
         ramp = min(1.0, (time_s - self.phase_start_s) / self.config.grasp_s)
         return self._grasp.inward_normals_world * (ramp * self.config.qp.min_normal_force_N)
 
-    def _carry_command(
-        self, time_s, q, tips, tip_vel, jacobians, gravity, cube_est
-    ) -> JointCommand:
+    def _carry_command(self, time_s, q, dq, tips, jacobians, gravity, cube_est) -> JointCommand:
         cfg = self.config
         ref_pos, ref_vel, ref_acc = self._plan.evaluate(time_s)
         error = ref_pos - cube_est
@@ -311,6 +309,7 @@ class GraspAndCarry:
             self._ticks_since_qp = 0
         self._ticks_since_qp += 1
         if cfg.carry_mode == "force":
+            tip_vel = tip_velocities(jacobians, dq)
             torque = task_space_torque(
                 jacobians, tips, tip_vel, tip_ref, ref_vel, self._forces, gravity, cfg.gains
             )
