@@ -17,7 +17,7 @@ STEPS = 2000
 
 
 def test_unknown_policy_lists_known_names():
-    message = "known policies: default, heuristic, heuristic-force, heuristic-position, hold"
+    message = "known policies: default, heuristic, heuristic-force, heuristic-position, hold, sac"
     with pytest.raises(UnknownPolicyError, match=message):
         trifinger_hrl.load_policy("magic")
 

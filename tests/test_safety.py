@@ -82,6 +82,51 @@ def test_damping_above_the_velocity_threshold():
     assert out.torque[3] == 0.0 and layer.counts.velocity_damping == 1
 
 
+def _reference_filter(config, torque, position, q, dq):
+    """The filter's rules written joint by joint, without any shortcut."""
+    low = robot.JOINT_POS_LOW_RAD + config.joint_soft_margin_rad
+    high = robot.JOINT_POS_HIGH_RAD - config.joint_soft_margin_rad
+    limit = robot.TORQUE_LIMIT_NM
+    out = np.array(torque, dtype=float)
+    over = any(abs(x) > limit for x in torque)
+    target = None
+    if position is not None:
+        over = over or any(
+            p < lo or p > hi
+            for p, lo, hi in zip(position, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+        )
+        target = np.array([min(max(p, lo), hi) for p, lo, hi in zip(position, low, high)])
+    for j in range(robot.N_JOINTS):
+        if (q[j] > high[j] and out[j] > 0) or (q[j] < low[j] and out[j] < 0):
+            out[j] = 0.0
+        if abs(dq[j]) > config.velocity_threshold_radps:
+            out[j] -= config.velocity_damping_Nms_per_rad * dq[j]
+        out[j] = min(max(out[j], -limit), limit)
+    return out, target, over
+
+
+def test_filter_matches_the_rules_joint_by_joint():
+    """Random commands and states, many of them at or past a limit."""
+    rng = np.random.default_rng(0)
+    layer = SafetyLayer(SIMULATION_SAFETY)
+    for i in range(3000):
+        q = rng.uniform(robot.JOINT_POS_LOW_RAD - 0.03, robot.JOINT_POS_HIGH_RAD + 0.03)
+        dq = rng.normal(0.0, 4.0, 9)
+        torque = rng.normal(0.0, 0.3 if i % 2 else 0.05, 9)
+        position = None
+        if i % 3:
+            position = rng.uniform(robot.JOINT_POS_LOW_RAD - 0.05, robot.JOINT_POS_HIGH_RAD + 0.05)
+        before = layer.counts.command_over_limits
+        safe = layer.filter(JointCommand(torque, position), q, dq)
+        torque_ref, position_ref, over = _reference_filter(layer.config, torque, position, q, dq)
+        np.testing.assert_allclose(safe.torque, torque_ref, rtol=0, atol=1e-15)
+        if position is None:
+            assert safe.position is None
+        else:
+            np.testing.assert_array_equal(safe.position, position_ref)
+        assert layer.counts.command_over_limits - before == int(over)
+
+
 def test_nan_observation_and_nan_command_give_a_safe_hold():
     layer = SafetyLayer()
     dq = np.full(9, 1.0)

@@ -1,4 +1,4 @@
-"""``trifinger-hrl``: demo | evaluate | replay | run | plot-log | bench | figures.
+"""``trifinger-hrl``: demo, evaluate, ablation, train, replay, run, plot-log, bench, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -13,7 +13,9 @@ from pathlib import Path
 
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.tick_log import InvalidLogError
+from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
+from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
 from trifinger_hrl.platform.factory import PLATFORM_KINDS, PlatformUnavailableError
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
 from trifinger_hrl.skills.grasp_and_carry import SettingError
@@ -22,6 +24,8 @@ from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_tra
 EXIT_BAD_INPUT = 2
 _USER_ERRORS = (
     SettingError,
+    TrainingError,
+    InvalidModelError,
     InvalidTrajectoryError,
     UnknownPolicyError,
     PlatformUnavailableError,
@@ -71,12 +75,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_evaluate(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.evaluate import evaluate, seeded_trajectories
+def _trajectories_and_replay(args: argparse.Namespace):
+    """The trajectories of ``--trajectories`` or ``--n/--seed``, and whether to replay."""
+    from trifinger_hrl.evaluation.evaluate import seeded_trajectories
 
     _check_steps(args)
-    settings = tuple(args.set)
-    load_policy(args.policy, settings)
     if args.trajectories is not None:
         trajectories = [(None, t) for t in load_trajectory_set(args.trajectories)]
     else:
@@ -89,6 +92,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"the official replay only accepts full {robot.EPISODE_STEPS}-step episodes; "
             "add --no-replay to run shorter ones"
         )
+    return trajectories, replay
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.evaluate import evaluate
+
+    settings = tuple(args.set)
+    load_policy(args.policy, settings)
+    trajectories, replay = _trajectories_and_replay(args)
+    replay = replay and args.dynamics == "nominal"
     report = evaluate(
         args.policy,
         trajectories,
@@ -97,6 +110,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         replay=replay,
         n_steps=args.steps,
         settings=settings,
+        dynamics=args.dynamics,
     )
     s = report.summary
     print(f"episodes: {s.n}  workers: {report.workers}  wall: {report.wall_s:.0f} s")
@@ -105,6 +119,35 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"replay verified: {'all' if report.all_replays_verified else 'NOT ALL'}")
     print(f"report: {Path(args.out) / 'report.md'}")
     return 0 if report.all_replays_verified in (True, None) else 1
+
+
+def _train_run_variant(label: str, folder: str):
+    from trifinger_hrl.evaluation.ablation import Variant
+
+    folder_path = Path(folder)
+    model = folder_path / "best_model.zip"
+    if not model.is_file():
+        raise CliInputError(f"{folder} is not a train output folder: no best_model.zip")
+    return Variant(label, f"sac:{model}", folder_path / "episodes.csv")
+
+
+def cmd_ablation(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.ablation import ablation_markdown, run_ablation, shipped_variants
+
+    trajectories, replay = _trajectories_and_replay(args)
+    variants = shipped_variants()
+    if args.tp_cp:
+        variants[1] = _train_run_variant("TP+CP", args.tp_cp)
+    if args.tp_cp_dr:
+        variants[2] = _train_run_variant("TP+CP+DR", args.tp_cp_dr)
+    for variant in variants:
+        load_policy(variant.policy)  # fail fast on a bad model
+    rows = run_ablation(
+        trajectories, Path(args.out), variants, args.workers, replay, n_steps=args.steps
+    )
+    print(ablation_markdown(rows))
+    print(f"written: {Path(args.out) / 'ablation.md'}, ablation.json, ablation.png")
+    return 0 if all(r.replay_verified in (True, None) for r in rows) else 1
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -203,6 +246,39 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from trifinger_hrl.planner.train import train
+
+    names = [f.name for f in dataclasses.fields(TrainOptions)]
+    options = TrainOptions(**{name: getattr(args, name) for name in names})
+    best = train(options)
+    print(f"best model: {best}")
+    return 0
+
+
+def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> None:
+    """One flag per dataclass field: ``--name`` (``--x/--no-x`` for booleans)."""
+    import dataclasses
+
+    for f in dataclasses.fields(options_class):
+        flag = "--" + f.name.replace("_", "-")
+        help_text = f"{f.metadata.get('help', '')} (default: {f.default})"
+        if isinstance(f.default, bool):
+            parser.add_argument(
+                flag,
+                dest=f.name,
+                default=f.default,
+                action=argparse.BooleanOptionalAction,
+                help=help_text,
+            )
+        else:
+            parser.add_argument(
+                flag, dest=f.name, type=type(f.default), default=f.default, help=help_text
+            )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="trifinger-hrl", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -233,7 +309,26 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="skill setting, repeatable, e.g. timing.anticipation_s=0.3",
     )
+    ev.add_argument(
+        "--dynamics",
+        choices=("nominal", "perturbed"),
+        default="nominal",
+        help="perturbed: cube mass ×0.75–1.3, friction ×0.6–1.0, 2 mm noise (no replay)",
+    )
     ev.set_defaults(func=cmd_evaluate)
+
+    ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
+    ab_source = ab.add_mutually_exclusive_group()
+    ab_source.add_argument("--trajectories", metavar="FILE", help="JSON: a list of trajectories")
+    ab_source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
+    ab.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    ab.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ab.add_argument("--out", default="ablation", help="output folder (default ablation/)")
+    ab.add_argument("--no-replay", action="store_true", help="skip the official replay check")
+    ab.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    ab.add_argument("--tp-cp", metavar="DIR", help="train output to use instead of sac-nodr")
+    ab.add_argument("--tp-cp-dr", metavar="DIR", help="train output to use instead of sac")
+    ab.set_defaults(func=cmd_ablation)
 
     rp = sub.add_parser("replay", help="re-score an action log with the official replay")
     rp.add_argument("log", help="action log written by store_action_log")
@@ -259,6 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=20000, help="ticks to time (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="trajectory seed (default 0)")
     bench.set_defaults(func=cmd_bench)
+
+    tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")
+    _add_dataclass_options(tr, TrainOptions)
+    tr.set_defaults(func=cmd_train)
 
     figures = sub.add_parser("figures", help="quintic and contact-space figures")
     figures.add_argument("--out", default="figures", help="output folder (default figures/)")

@@ -201,6 +201,19 @@ def episode_score(trajectory: Trajectory, cube_pos_world: np.ndarray) -> float:
     return -sum(step_cost(official, t, p) for t, p in enumerate(cube_pos_world))
 
 
+PAPER_REWARD_WEIGHT = 0.001
+PAPER_REWARD_SHARPNESS_PER_M2 = 300.0
+
+
+def paper_reward(goal_world_m: np.ndarray, cube_pos_world_m: np.ndarray) -> float:
+    """The seed paper's reward summed over ticks: ``Σ 0.001·exp(−300‖goal − cube‖²)``.
+
+    At most 0.001 per tick (10 for a 10 s goal, 120 for a full episode).
+    """
+    squared = np.sum((np.asarray(goal_world_m) - np.asarray(cube_pos_world_m)) ** 2, axis=-1)
+    return float(PAPER_REWARD_WEIGHT * np.sum(np.exp(-PAPER_REWARD_SHARPNESS_PER_M2 * squared)))
+
+
 def load_trajectory_set(path: str | Path) -> list[Trajectory]:
     """Read a JSON file holding one trajectory or a list of trajectories."""
     path = Path(path)

@@ -22,11 +22,23 @@ TIP_FRAMES = ("finger_tip_link_0", "finger_tip_link_120", "finger_tip_link_240")
 _EYE3 = np.eye(3)
 
 
+def dls_matrix(jacobians: np.ndarray, damping: float = 1e-4) -> np.ndarray:
+    """Per finger ``M_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹`` (3, 3, 3) for 3×3 blocks ``J_i``.
+
+    ``(J_i J_iᵀ + λ I)`` is symmetric, so ``M_i = ((J_i J_iᵀ + λ I)⁻¹ J_i)ᵀ``: one solve.
+    """
+    gram = jacobians @ jacobians.transpose(0, 2, 1) + damping * _EYE3
+    return np.linalg.solve(gram, jacobians).transpose(0, 2, 1)
+
+
 def dls_joint_step(jacobians: np.ndarray, tip_residual: np.ndarray, damping: float = 1e-4):
     """Joint step [rad] (9,) ``Δq_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹ e_i`` for (3, 3, 3) blocks ``J_i``."""
-    jac_t = jacobians.transpose(0, 2, 1)
-    weights = np.linalg.solve(jacobians @ jac_t + damping * _EYE3, tip_residual[:, :, None])
-    return (jac_t @ weights).ravel()
+    return apply_blocks(dls_matrix(jacobians, damping), tip_residual)
+
+
+def apply_blocks(blocks: np.ndarray, per_finger: np.ndarray) -> np.ndarray:
+    """``(B_i v_i)`` for every finger, flattened to (9,): (3, 3, 3) blocks times (3, 3) rows."""
+    return (blocks @ per_finger[:, :, None]).ravel()
 
 
 @dataclass(frozen=True)

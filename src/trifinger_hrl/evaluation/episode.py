@@ -64,6 +64,108 @@ class EpisodeResult:
     trace: EpisodeTrace
 
 
+class EpisodeLoop:
+    """An official episode that can be advanced in chunks (the planner env stops at decisions).
+
+    ``run_episode`` runs one to the end; ``HighLevelEnv`` advances it from one
+    planner decision to the next. Both therefore step, command and score alike.
+    """
+
+    def __init__(
+        self,
+        policy: Policy,
+        trajectory: Trajectory,
+        platform,
+        n_steps: int = robot.EPISODE_STEPS,
+        on_tick: TickHook | None = None,
+        *,
+        safety_config: SafetyConfig,
+        score: bool = True,
+    ) -> None:
+        self.policy = policy
+        self.trajectory = trajectory
+        self.platform = platform
+        self.n_steps = n_steps
+        self.on_tick = on_tick
+        self.score = score
+        self._official = trajectory.to_official()
+        policy.reset(trajectory)
+        self.safety = SafetyLayer(safety_config)
+        self.cube_pos_world_m = np.empty((n_steps, 3))
+        self.cost = np.zeros(n_steps)
+        index = np.searchsorted(trajectory.start_steps, np.arange(n_steps), side="right")
+        self.goal_world_m = trajectory.goals_world_m[index - 1]  # active goal per step
+        self.k = 0  # ticks done
+        self.last_t = -1  # time index of the last tick
+        self.wall_s = 0.0
+        self._action = to_platform_action(platform, JointCommand.hold())
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.n_steps
+
+    def run(
+        self,
+        stop_k: int | None = None,
+        stop_after_tick: Callable[[], bool] | None = None,
+        progress: bool = False,
+    ) -> None:
+        """Advance to tick ``stop_k`` (default: the end), or until ``stop_after_tick()``."""
+        stop_k = self.n_steps if stop_k is None else min(stop_k, self.n_steps)
+        platform, policy, safety = self.platform, self.policy, self.safety
+        true_camera = getattr(platform, "get_true_camera_observation", None)
+        bar = tqdm(
+            total=stop_k - self.k,
+            unit="step",
+            unit_scale=True,
+            disable=not progress,
+            mininterval=1.0,
+        )
+        start, k0 = time.perf_counter(), self.k
+        while self.k < stop_k:
+            k = self.k
+            t = platform.append_desired_action(self._action)
+            robot_obs = platform.get_robot_observation(t)
+            camera_obs = platform.get_camera_observation(t)
+            scored_obs = camera_obs if true_camera is None else true_camera(t)
+            self.cube_pos_world_m[k] = scored_obs.filtered_object_pose.position
+            if self.score:
+                self.cost[k] = step_cost(self._official, t, self.cube_pos_world_m[k])
+            command = None
+            if k + 1 < self.n_steps:
+                now_s = platform.get_timestamp_ms(t) / 1000.0
+                command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
+                self._action = to_platform_action(platform, command)
+            if self.on_tick is not None:
+                self.on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
+            self.k, self.last_t = k + 1, t
+            if (self.k - k0) % 1000 == 0:
+                bar.update(1000)
+            if stop_after_tick is not None and stop_after_tick():
+                break
+        self.wall_s += time.perf_counter() - start
+        bar.update(self.k - k0 - bar.n)
+        bar.close()
+
+    def result(self) -> EpisodeResult:
+        """The episode's result over the ticks done so far."""
+        k = self.k
+        trace = EpisodeTrace(
+            cube_pos_world_m=self.cube_pos_world_m[:k],
+            goal_world_m=self.goal_world_m[:k],
+            cost=self.cost[:k],
+        )
+        return EpisodeResult(
+            score=-sum(self.cost[:k].tolist()),  # sequential sum, as the official replay adds
+            steps=k,
+            wall_s=self.wall_s,
+            commands_over_limits=self.safety.counts.command_over_limits,
+            drops=self.policy.drops,
+            interventions=self.safety.counts,
+            trace=trace,
+        )
+
+
 def run_episode(
     policy: Policy,
     trajectory: Trajectory,
@@ -79,44 +181,11 @@ def run_episode(
 
     ``safety_config`` has no default on purpose: the real robot needs ``SafetyConfig()``
     (watchdog enforced), the simulator ``SIMULATION_SAFETY`` (deterministic results).
+    A platform with ``get_true_camera_observation`` (``RandomizedPlatform``) is scored
+    on the true cube pose, not on the noisy one the policy sees.
     """
-    official = trajectory.to_official()
-    policy.reset(trajectory)
-    safety = SafetyLayer(safety_config)
-    cube_pos = np.empty((n_steps, 3))
-    cost = np.zeros(n_steps)
-    action = to_platform_action(platform, JointCommand.hold())
-    bar = tqdm(total=n_steps, unit="step", unit_scale=True, disable=not progress, mininterval=1.0)
-    start = time.perf_counter()
-    for k in range(n_steps):
-        t = platform.append_desired_action(action)
-        robot_obs = platform.get_robot_observation(t)
-        camera_obs = platform.get_camera_observation(t)
-        cube_pos[k] = camera_obs.filtered_object_pose.position
-        if score:
-            cost[k] = step_cost(official, t, cube_pos[k])
-        command = None
-        if k + 1 < n_steps:
-            now_s = platform.get_timestamp_ms(t) / 1000.0
-            command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
-            action = to_platform_action(platform, command)
-        if on_tick is not None:
-            on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
-        if k % 1000 == 999:
-            bar.update(1000)
-    bar.update(n_steps - bar.n)
-    bar.close()
-    wall_s = time.perf_counter() - start
-    goals = trajectory.goals_world_m[
-        np.searchsorted(trajectory.start_steps, np.arange(n_steps), side="right") - 1
-    ]
-    trace = EpisodeTrace(cube_pos_world_m=cube_pos, goal_world_m=goals, cost=cost)
-    return EpisodeResult(
-        score=-sum(cost.tolist()),  # sequential sum, as the official replay adds
-        steps=n_steps,
-        wall_s=wall_s,
-        commands_over_limits=safety.counts.command_over_limits,
-        drops=policy.drops,
-        interventions=safety.counts,
-        trace=trace,
+    loop = EpisodeLoop(
+        policy, trajectory, platform, n_steps, on_tick, safety_config=safety_config, score=score
     )
+    loop.run(progress=progress)
+    return loop.result()

@@ -15,6 +15,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
@@ -25,8 +26,9 @@ from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, make_randomized_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.task import Trajectory, parse_trajectory_json, sample_trajectory
+from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,24 @@ class EpisodeJob:
     replay: bool
     n_steps: int = robot.EPISODE_STEPS
     settings: tuple[str, ...] = ()
+    dynamics: str = "nominal"
+
+
+DYNAMICS = ("nominal", "perturbed")
+
+
+def make_episode_platform(dynamics: str, seed: int | None):
+    """The official simulator, or one with ``PERTURBED_DYNAMICS`` drawn from ``seed``.
+
+    The draw depends on the trajectory seed only, so every policy meets the same
+    perturbation on the same trajectory.
+    """
+    if dynamics == "nominal":
+        return make_platform("sim")
+    if dynamics == "perturbed":
+        rng = np.random.default_rng([seed if seed is not None else 0, 20211])
+        return make_randomized_platform(PERTURBED_DYNAMICS.sample(rng))
+    raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
 
 
 def run_job(job: EpisodeJob) -> EpisodeReport:
@@ -47,7 +67,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     out_dir = Path(job.out_dir)
     log_path = out_dir / f"action_log_{job.index:02d}.p"
     plot_path = out_dir / f"episode_{job.index:02d}.png"
-    platform = make_platform("sim")
+    platform = make_episode_platform(job.dynamics, job.seed)
     result = run_episode(
         load_policy(job.policy, job.settings),
         trajectory,
@@ -66,6 +86,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         index=job.index,
         seed=job.seed,
         score=result.score,
+        paper_reward=paper_reward(result.trace.goal_world_m, result.trace.cube_pos_world_m),
         replay_verified=None if replay is None else replay.verified,
         replay_score=None if replay is None else replay.score,
         replay_message="" if replay is None else replay.message,
@@ -93,14 +114,24 @@ def evaluate(
     n_steps: int = robot.EPISODE_STEPS,
     progress: bool = True,
     settings: tuple[str, ...] = (),
+    dynamics: str = "nominal",
 ) -> EvaluationReport:
-    """Run every trajectory, write ``report.json``/``report.md`` and return the report."""
+    """Run every trajectory, write ``report.json``/``report.md`` and return the report.
+
+    ``dynamics="perturbed"`` skips the replay: the official replay re-simulates with
+    nominal dynamics, so it cannot reproduce a perturbed run.
+    """
+    if dynamics not in DYNAMICS:
+        raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
+    replay = replay and dynamics == "nominal"
     load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     workers = max(1, min(workers or os.cpu_count() or 1, len(trajectories)))
     jobs = [
-        EpisodeJob(i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps, settings)
+        EpisodeJob(
+            i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps, settings, dynamics
+        )
         for i, (seed, traj) in enumerate(trajectories)
     ]
     start = time.perf_counter()
@@ -122,6 +153,7 @@ def evaluate(
     )
     evaluation = EvaluationReport(
         policy=" ".join([name, *settings]),
+        dynamics=dynamics,
         workers=workers,
         wall_s=time.perf_counter() - start,
         summary=Summary.of([r.score for r in reports]),

@@ -16,6 +16,7 @@ class EpisodeReport:
     index: int
     seed: int | None  # trajectory seed, None for trajectories read from a file
     score: float  # computed during the run
+    paper_reward: float  # the seed paper's Σ 0.001·exp(−300‖goal − cube‖²), at most 120
     replay_verified: bool | None  # None when the replay was skipped
     replay_score: float | None
     replay_message: str
@@ -44,6 +45,7 @@ class Summary:
 @dataclass(frozen=True)
 class EvaluationReport:
     policy: str
+    dynamics: str  # "nominal" or "perturbed" (see platform/randomized.py)
     workers: int
     wall_s: float  # the whole evaluation, replays included
     summary: Summary
@@ -64,22 +66,23 @@ class EvaluationReport:
         lines = [
             f"# Evaluation of policy `{self.policy}`",
             "",
-            f"- episodes: {s.n}, workers: {self.workers}, wall time: {self.wall_s:.0f} s",
+            f"- dynamics: {self.dynamics}; episodes: {s.n}, workers: {self.workers}, "
+            f"wall time: {self.wall_s:.0f} s",
             f"- score: mean **{s.mean:.0f}**, median {s.median:.0f}, std {s.std:.0f}",
             f"- every action log verified by the official replay: {verified}",
             f"- commands over the limits: {sum(e.commands_over_limits for e in self.episodes)}, "
             f"drops: {sum(e.drops for e in self.episodes)}",
             "",
-            "| episode | seed | score | replay score | verified | over-limit commands | drops "
-            "| wall [s] |",
-            "|---:|---:|---:|---:|:---:|---:|---:|---:|",
+            "| episode | seed | score | paper reward | replay score | verified "
+            "| over-limit commands | drops | wall [s] |",
+            "|---:|---:|---:|---:|---:|:---:|---:|---:|---:|",
         ]
         for e in self.episodes:
             replay = "" if e.replay_score is None else f"{e.replay_score:.0f}"
             ok = {True: "yes", False: "NO", None: "-"}[e.replay_verified]
             seed = "" if e.seed is None else str(e.seed)
             lines.append(
-                f"| {e.index} | {seed} | {e.score:.0f} | {replay} | {ok} | "
+                f"| {e.index} | {seed} | {e.score:.0f} | {e.paper_reward:.1f} | {replay} | {ok} | "
                 f"{e.commands_over_limits} | {e.drops} | {e.wall_s:.0f} |"
             )
         lines += [

@@ -71,10 +71,22 @@ def _heuristic(carry_mode: str) -> Callable[[Sequence[str]], Policy]:
     return make
 
 
+def _learned(name: str, model_path: str | None = None) -> Callable[[Sequence[str]], Policy]:
+    def make(settings: Sequence[str]) -> Policy:
+        from trifinger_hrl.planner.learned import learned_policy
+        from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+
+        return learned_policy(name, model_path, config=SkillConfig().with_settings(settings))
+
+    return make
+
+
 _FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
     "hold": _hold,
     "heuristic-position": _heuristic("position"),
     "heuristic-force": _heuristic("force"),
+    "sac": _learned("sac"),  # TP+CP+DR, shipped in trifinger_hrl/models
+    "sac-nodr": _learned("sac-nodr"),  # TP+CP (no randomization), shipped too
 }
 _ALIASES: dict[str, str] = {
     "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
@@ -95,9 +107,18 @@ def resolve_policy_name(name: str) -> str:
 def load_policy(name: str = "default", settings: Sequence[str] = ()) -> Policy:
     """Create a fresh policy by name, optionally with ``"name=value"`` skill settings.
 
+    ``"sac:PATH"`` loads the SAC planner saved at ``PATH`` (e.g. a ``train`` output's
+    ``best_model.zip``) instead of the shipped one.
+
     Raises:
         UnknownPolicyError: for an unknown name; the message lists the known ones.
+        InvalidModelError: for a model file that cannot be loaded.
     """
+    base, sep, model_path = name.partition(":")
+    if sep:
+        if base != "sac" or not model_path:
+            raise UnknownPolicyError(f"unknown policy {name!r}; only 'sac:PATH' takes a path")
+        return _learned("sac", model_path)(tuple(settings))
     factory = _FACTORIES.get(resolve_policy_name(name))
     if factory is None:
         raise UnknownPolicyError(

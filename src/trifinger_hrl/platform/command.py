@@ -34,6 +34,17 @@ class JointCommand:
             object.__setattr__(self, "position", position)
 
     @classmethod
+    def trusted(cls, torque: np.ndarray, position: np.ndarray | None = None) -> JointCommand:
+        """A command from arrays already known to be float (9,): skips the checks.
+
+        For the safety layer's own output, built every tick from validated arrays.
+        """
+        command = object.__new__(cls)
+        object.__setattr__(command, "torque", torque)
+        object.__setattr__(command, "position", position)
+        return command
+
+    @classmethod
     def hold(cls, position_rad: np.ndarray = robot.JOINT_POS_DEFAULT_RAD) -> JointCommand:
         """Zero feed-forward torque, joints held at ``position_rad`` by the platform PD."""
         return cls(torque=np.zeros(robot.N_JOINTS), position=np.array(position_rad, dtype=float))
@@ -79,8 +90,8 @@ def to_platform_action(platform, command: JointCommand):
     ``robot_fingers.TriFingerPlatformWithObjectFrontend`` (through
     ``robot_interfaces.trifinger.Action`` when the frontend has no ``Action``).
     """
-    safe = clip_to_limits(command)
     make_action = _action_factory(platform)
-    if safe.position is None:
-        return make_action(torque=safe.torque)
-    return make_action(torque=safe.torque, position=safe.position)
+    torque = clip_torque(command.torque)
+    if command.position is None:
+        return make_action(torque=torque)
+    return make_action(torque=torque, position=clip_joint_targets(command.position))

@@ -33,6 +33,8 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 
 ActFunction = Callable[[int, object, object], JointCommand]
+_JOINT_MID_RAD = (robot.JOINT_POS_LOW_RAD + robot.JOINT_POS_HIGH_RAD) / 2
+_JOINT_HALF_RANGE_RAD = (robot.JOINT_POS_HIGH_RAD - robot.JOINT_POS_LOW_RAD) / 2
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,19 @@ class SafetyLayer:
         self._hold_position: np.ndarray | None = None
         self._soft_low = robot.JOINT_POS_LOW_RAD + config.joint_soft_margin_rad
         self._soft_high = robot.JOINT_POS_HIGH_RAD - config.joint_soft_margin_rad
+        self._soft_mid = (self._soft_low + self._soft_high) / 2
+        self._soft_half_range = (self._soft_high - self._soft_low) / 2
+        # mid and half width of every bound the stacked test in ``filter`` checks
+        torque_mid, torque_half = np.zeros(robot.N_JOINTS), np.full(9, robot.TORQUE_LIMIT_NM)
+        speed_half = np.full(robot.N_JOINTS, config.velocity_threshold_radps)
+        self._bounds_torque = (
+            np.concatenate((torque_mid, self._soft_mid, torque_mid)),
+            np.concatenate((torque_half, self._soft_half_range, speed_half)),
+        )
+        self._bounds_both = (
+            np.concatenate((torque_mid, _JOINT_MID_RAD, self._soft_mid, torque_mid)),
+            np.concatenate((torque_half, _JOINT_HALF_RANGE_RAD, self._soft_half_range, speed_half)),
+        )
 
     def command(
         self, t: int, now_s: float, robot_observation, camera_observation, act: ActFunction
@@ -174,11 +189,26 @@ class SafetyLayer:
         return safe
 
     def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
-        """Limit guard, velocity damping and clipping of a finite command."""
+        """Limit guard, velocity damping and clipping of a finite command.
+
+        Written for the 1 kHz loop: one stacked test ``|v − mid| > half`` over
+        torque, target, q and q̇ finds the common tick where nothing is near a
+        limit; only then do the per-check corrections below run.
+        """
+        torque, position = command.torque, command.position
+        if position is None:
+            stacked, (mid, half) = np.concatenate((torque, q, dq)), self._bounds_torque
+        else:
+            stacked, (mid, half) = np.concatenate((torque, position, q, dq)), self._bounds_both
+        if not (np.abs(stacked - mid) > half).any():
+            if position is not None:
+                position = clip_joint_targets(position, self._soft_low, self._soft_high)
+            return JointCommand.trusted(torque, position)
+        return self._filter_near_limits(torque, position, q, dq)
+
+    def _filter_near_limits(self, torque, position, q, dq) -> JointCommand:
         cfg = self.config
-        torque = np.array(command.torque, dtype=float)
-        position = command.position
-        over = np.abs(torque).max() > robot.TORQUE_LIMIT_NM
+        over = torque.max() > robot.TORQUE_LIMIT_NM or torque.min() < -robot.TORQUE_LIMIT_NM
         if position is not None:
             over = over or bool(
                 (position < robot.JOINT_POS_LOW_RAD).any()
@@ -187,17 +217,17 @@ class SafetyLayer:
             position = clip_joint_targets(position, self._soft_low, self._soft_high)
         self.counts.command_over_limits += int(over)
 
-        pushing_out = ((q > self._soft_high) & (torque > 0.0)) | (
-            (q < self._soft_low) & (torque < 0.0)
-        )
-        if pushing_out.any():
-            self.counts.joint_limit_guard += 1
-            torque[pushing_out] = 0.0
-        if np.abs(dq).max() > cfg.velocity_threshold_radps:
+        from_mid = q - self._soft_mid
+        if (np.abs(from_mid) > self._soft_half_range).any():
+            pushing_out = (np.abs(from_mid) > self._soft_half_range) & (from_mid * torque > 0.0)
+            if pushing_out.any():
+                self.counts.joint_limit_guard += 1
+                torque = np.where(pushing_out, 0.0, torque)
+        if dq.max() > cfg.velocity_threshold_radps or dq.min() < -cfg.velocity_threshold_radps:
             fast = np.abs(dq) > cfg.velocity_threshold_radps
             self.counts.velocity_damping += 1
-            torque[fast] -= cfg.velocity_damping_Nms_per_rad * dq[fast]
-        return JointCommand(torque=clip_torque(torque), position=position)
+            torque = torque - np.where(fast, cfg.velocity_damping_Nms_per_rad * dq, 0.0)
+        return JointCommand.trusted(clip_torque(torque), position)
 
     def _damped_hold(self, dq: np.ndarray) -> JointCommand:
         torque = -self.config.hold_damping_Nms_per_rad * dq

@@ -1,0 +1,212 @@
+"""The paper's ablation: TP, TP+CP and TP+CP+DR on the same trajectories.
+
+Each variant runs the official protocol twice: with the simulator's nominal
+dynamics (replay verified) and with ``PERTURBED_DYNAMICS`` (cube mass ×0.75–1.3,
+cube friction ×0.6–1.0, 2 mm tracking noise; the same draw per trajectory for
+every variant). Writes ``ablation.json``, ``ablation.md``, the bar chart
+``ablation.png`` (paper reward and official score, mean ± std) and
+``training_curves.png`` (from the ``*.episodes.csv`` shipped with each model).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate
+from trifinger_hrl.evaluation.report import Summary
+from trifinger_hrl.task import Trajectory
+
+
+@dataclass(frozen=True)
+class Variant:
+    label: str  # the paper's name
+    policy: str  # load_policy name
+    training_log: Path | None  # episodes.csv of its training run
+
+
+@dataclass(frozen=True)
+class AblationRow:
+    variant: str
+    policy: str
+    dynamics: str
+    score: Summary
+    paper_reward: Summary
+    drops_per_episode: float
+    replay_verified: bool | None
+    training_paper_reward: Summary | None  # last 10 training episodes
+
+
+def shipped_variants() -> list[Variant]:
+    from trifinger_hrl.planner.learned import MODEL_DIR, SHIPPED_MODELS
+
+    def log(name: str) -> Path:
+        return MODEL_DIR / SHIPPED_MODELS[name].replace(".zip", ".episodes.csv")
+
+    return [
+        Variant("TP", "heuristic", None),
+        Variant("TP+CP", "sac-nodr", log("sac-nodr")),
+        Variant("TP+CP+DR", "sac", log("sac")),
+    ]
+
+
+def read_training_log(path: Path) -> dict[str, np.ndarray]:
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
+
+
+def run_ablation(
+    trajectories: list[tuple[int | None, Trajectory]],
+    out_dir: Path,
+    variants: list[Variant] | None = None,
+    workers: int | None = None,
+    replay: bool = True,
+    n_steps: int | None = None,
+) -> list[AblationRow]:
+    variants = variants or shipped_variants()
+    out_dir = Path(out_dir)
+    rows = []
+    for variant in variants:
+        training = None
+        if variant.training_log is not None and variant.training_log.is_file():
+            log = read_training_log(variant.training_log)
+            training = Summary.of(list(log["paper_reward"][-10:]))
+        for dynamics in DYNAMICS:
+            print(f"== {variant.label} ({variant.policy}), {dynamics} dynamics", flush=True)
+            extra = {} if n_steps is None else {"n_steps": n_steps}
+            report = evaluate(
+                variant.policy,
+                trajectories,
+                out_dir / f"{variant.label}_{dynamics}",
+                workers=workers,
+                replay=replay,
+                dynamics=dynamics,
+                **extra,
+            )
+            rows.append(
+                AblationRow(
+                    variant=variant.label,
+                    policy=variant.policy,
+                    dynamics=dynamics,
+                    score=report.summary,
+                    paper_reward=Summary.of([e.paper_reward for e in report.episodes]),
+                    drops_per_episode=float(np.mean([e.drops for e in report.episodes])),
+                    replay_verified=report.all_replays_verified,
+                    training_paper_reward=training,
+                )
+            )
+    write_ablation(rows, variants, out_dir)
+    return rows
+
+
+def ablation_markdown(rows: list[AblationRow]) -> str:
+    lines = [
+        "# Ablation: TP / TP+CP / TP+CP+DR",
+        "",
+        "| variant | dynamics | score mean | median | std | paper reward | drops / ep "
+        "| replay | training paper reward (last 10 ep) |",
+        "|---|---|---:|---:|---:|---:|---:|:---:|---:|",
+    ]
+    for r in rows:
+        verified = {True: "verified", False: "REJECTED", None: "n/a"}[r.replay_verified]
+        training = (
+            "–"
+            if r.training_paper_reward is None
+            else f"{r.training_paper_reward.mean:.1f} ± {r.training_paper_reward.std:.1f}"
+        )
+        lines.append(
+            f"| {r.variant} | {r.dynamics} | {r.score.mean:.0f} | {r.score.median:.0f} "
+            f"| {r.score.std:.0f} | {r.paper_reward.mean:.1f} ± {r.paper_reward.std:.1f} "
+            f"| {r.drops_per_episode:.1f} | {verified} | {training} |"
+        )
+    lines += [
+        "",
+        "Perturbed: cube mass ×0.75–1.3, cube friction ×0.6–1.0, 2 mm tracking noise; "
+        "its replay is n/a because the official replay re-simulates nominal dynamics.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_ablation(rows: list[AblationRow], variants: list[Variant], out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "ablation.json").write_text(json.dumps([asdict(r) for r in rows], indent=2) + "\n")
+    (out_dir / "ablation.md").write_text(ablation_markdown(rows))
+    plot_ablation(rows, out_dir / "ablation.png")
+    logs = {
+        v.label: v.training_log for v in variants if v.training_log and v.training_log.is_file()
+    }
+    if logs:
+        plot_training_curves(logs, out_dir / "training_curves.png")
+
+
+def plot_ablation(rows: list[AblationRow], path: Path) -> Path:
+    """The paper's bar chart: paper reward and official score per variant, mean ± std."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variants = list(dict.fromkeys(r.variant for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    width = 0.38
+    x = np.arange(len(variants))
+    for ax, metric, title in (
+        (axes[0], "paper_reward", "paper reward per episode (max 120)"),
+        (axes[1], "score", "official score (higher is better)"),
+    ):
+        for j, dynamics in enumerate(DYNAMICS):
+            stats = [
+                getattr(next(r for r in rows if r.variant == v and r.dynamics == dynamics), metric)
+                for v in variants
+            ]
+            ax.bar(
+                x + (j - 0.5) * width,
+                [s.mean for s in stats],
+                width,
+                yerr=[s.std for s in stats],
+                capsize=4,
+                label=dynamics,
+            )
+        ax.set_xticks(x, variants)
+        ax.set_title(title)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend()
+    n = rows[0].score.n
+    fig.suptitle(f"Ablation on {n} official trajectories (error bars: std over episodes)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_training_curves(logs: dict[str, Path], path: Path, window: int = 5) -> Path:
+    """Paper reward and official score of each training episode, with a moving mean."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for label, log_path in logs.items():
+        log = read_training_log(log_path)
+        for ax, key in zip(axes, ("paper_reward", "official_score"), strict=True):
+            values = log[key]
+            line = ax.plot(log["step"], values, alpha=0.3)[0]
+            if len(values) >= window:
+                smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+                ax.plot(log["step"][window - 1 :], smooth, color=line.get_color(), label=label)
+    axes[0].set_title("paper reward per training episode")
+    axes[1].set_title("official score per training episode")
+    for ax in axes:
+        ax.set_xlabel("high-level steps (contact decisions)")
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

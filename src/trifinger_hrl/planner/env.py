@@ -1,0 +1,93 @@
+"""The high level as a gymnasium environment: one step = one contact decision.
+
+``step(action)`` hands the 6-number contact action to a ``ContactPlannerPolicy``
+and runs the official 1 kHz episode (``EpisodeLoop``: safety layer, classical
+skills, PyBullet) until the next decision is due: the goal changes, the cube is
+dropped, or the episode ends.
+
+Reward terms (``info["reward_terms"]``, summed into the reward):
+
+- ``tracking``: the paper's ``Σ 0.001·exp(−300‖p_goal − p_cube‖²)`` over the
+  step's ticks (true cube pose; at most 10 for a 10 s step);
+- ``drop``: ``−drop_penalty`` per drop in the step (0 turns it off).
+
+``info["official_cost"]`` is the official cost of the same ticks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.evaluation.episode import EpisodeLoop
+from trifinger_hrl.planner.contact_space import ACTION_DIM
+from trifinger_hrl.planner.learned import ContactPlannerPolicy
+from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
+from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, make_randomized_platform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+from trifinger_hrl.task import paper_reward, sample_trajectory
+
+
+@dataclass(frozen=True)
+class PlannerEnvConfig:
+    dynamics: DynamicsRanges | None = None  # None: the simulator's nominal dynamics
+    n_steps: int = robot.EPISODE_STEPS  # ticks per episode
+    drop_penalty: float = 1.0  # reward lost per drop (one second of perfect tracking)
+    skill: SkillConfig = field(default_factory=SkillConfig)
+
+
+class HighLevelEnv(gym.Env):
+    """Contact planning over full official episodes (random trajectory per reset)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: PlannerEnvConfig = PlannerEnvConfig()) -> None:
+        self.config = config
+        self.observation_space = gym.spaces.Box(OBS_LOW, OBS_HIGH, (OBS_DIM,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
+        self._loop: EpisodeLoop | None = None
+        self.policy = ContactPlannerPolicy(config=config.skill)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        trajectory = sample_trajectory(int(self.np_random.integers(2**31)))
+        dynamics = (self.config.dynamics or NOMINAL).sample(self.np_random)
+        platform = make_randomized_platform(dynamics)
+        self._loop = EpisodeLoop(
+            self.policy,
+            trajectory,
+            platform,
+            self.config.n_steps,
+            safety_config=SIMULATION_SAFETY,
+        )
+        observation = self.policy.observation(0, platform.get_camera_observation(0))
+        return observation, {"dynamics": dynamics}
+
+    def step(self, action):
+        if self._loop is None or self._loop.done:
+            raise RuntimeError("call reset() before step() (the episode is over)")
+        loop, policy = self._loop, self.policy
+        policy.set_action(action)
+        k0, drops0 = loop.k, policy.drops
+        loop.run(stop_after_tick=lambda: policy.decision_due)
+        k = loop.k
+        drops = policy.drops - drops0
+        terms = {
+            "tracking": paper_reward(loop.goal_world_m[k0:k], loop.cube_pos_world_m[k0:k]),
+            "drop": -self.config.drop_penalty * drops,
+        }
+        camera = loop.platform.get_camera_observation(loop.last_t)
+        observation = policy.observation(k, camera)
+        info = {
+            "reward_terms": terms,
+            "official_cost": float(np.sum(loop.cost[k0:k])),
+            "drops": drops,
+            "ticks": k - k0,
+        }
+        if loop.done:
+            info["episode_score"] = loop.result().score
+        return observation, float(sum(terms.values())), loop.done, False, info

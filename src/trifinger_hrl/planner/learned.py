@@ -1,0 +1,137 @@
+"""Learned contacts (the paper's TP+CP and TP+CP+DR): a planner over the same skills.
+
+``ContactPlannerPolicy`` runs ``GraspAndCarry`` like the heuristic policy but
+takes the contacts of every new grasp from a 6-number action. A *decision* is
+due at the start of the episode, when the goal changes and after every drop;
+the latest action is the one the next grasp uses. The planner is either
+
+- an SB3 model (``planner`` callable), queried at the tick a decision is due, or
+- the training environment, which stops the episode there and calls
+  ``set_action`` (``HighLevelEnv``).
+
+Both therefore choose at the same moments from the same observation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from trifinger_hrl.geometry import Contacts
+from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+from trifinger_hrl.planner.observation import planner_observation
+from trifinger_hrl.planner.policies import Policy
+from trifinger_hrl.platform.command import JointCommand
+from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, Phase, SkillConfig
+
+Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
+MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+SHIPPED_MODELS = {"sac": "sac_tp_cp_dr.zip", "sac-nodr": "sac_tp_cp.zip"}
+
+
+class InvalidModelError(ValueError):
+    """A planner checkpoint that cannot be loaded or does not fit the planner's spaces."""
+
+
+class ContactPlannerPolicy(Policy):
+    name = "planner"
+
+    def __init__(
+        self, planner: Planner | None = None, config: SkillConfig | None = None, name: str = ""
+    ) -> None:
+        super().__init__()
+        self.planner = planner
+        self.name = name or self.name
+        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig())
+        self.action = np.zeros(ACTION_DIM)
+
+    def reset(self, trajectory) -> None:
+        super().reset(trajectory)
+        self.skills.reset(self.trajectory)
+        self.action = np.zeros(ACTION_DIM)
+        self.decision_due = True
+        self._drops_seen = 0
+        self._goal_seen = 0
+
+    @property
+    def status(self) -> str:
+        return self.skills.phase.value
+
+    @property
+    def drops(self) -> int:
+        return self.skills.drops
+
+    @property
+    def held(self) -> bool:
+        return self.skills.phase in (Phase.GRASP, Phase.CARRY)
+
+    def observation(self, t: int, camera_observation) -> np.ndarray:
+        pose = camera_observation.filtered_object_pose
+        return planner_observation(t, pose.position, pose.orientation, self.trajectory, self.held)
+
+    def set_action(self, action: np.ndarray) -> None:
+        """Contacts for the next grasp, as a planner action (clipped to [−1, 1])."""
+        action = np.asarray(action, dtype=float).reshape(ACTION_DIM)
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"planner action must be finite, got {action}")
+        self.action = np.clip(action, -1.0, 1.0)
+        self.decision_due = False
+
+    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
+        if self.decision_due and self.planner is not None:
+            self.set_action(self.planner(self.observation(t, camera_observation)))
+        command = self.skills.step(t, robot_observation, camera_observation)
+        goal_next = self.trajectory.goal_index(t + 1)
+        if self.skills.drops > self._drops_seen or goal_next != self._goal_seen:
+            self._drops_seen, self._goal_seen = self.skills.drops, goal_next
+            self.decision_due = True
+        return command
+
+    def _choose_contacts(self, view: CubeView) -> Contacts:
+        return contacts_from_action(self.action, view.yaw_rad)
+
+
+def sb3_planner(model) -> Planner:
+    """The deterministic (mean) action of an SB3 model."""
+
+    def plan(observation: np.ndarray) -> np.ndarray:
+        action, _ = model.predict(observation, deterministic=True)
+        return action
+
+    return plan
+
+
+def load_sac_model(path: str | Path):
+    """Load a SAC planner checkpoint on the CPU and check that it fits the planner's spaces.
+
+    Raises:
+        InvalidModelError: for a missing, corrupt or mismatching file.
+    """
+    from trifinger_hrl import official  # noqa: F401  (imports the old gym quietly, before SB3)
+
+    # isort: split
+    from stable_baselines3 import SAC
+
+    from trifinger_hrl.planner.observation import OBS_DIM
+
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidModelError(f"planner model {path} does not exist")
+    try:
+        model = SAC.load(path, device="cpu")
+    except Exception as err:  # SB3 raises many kinds for a bad zip
+        raise InvalidModelError(f"cannot load planner model {path}: {err}") from None
+    if model.observation_space.shape != (OBS_DIM,) or model.action_space.shape != (ACTION_DIM,):
+        raise InvalidModelError(
+            f"planner model {path} has observation {model.observation_space.shape} and "
+            f"action {model.action_space.shape}; expected ({OBS_DIM},) and ({ACTION_DIM},)"
+        )
+    return model
+
+
+def learned_policy(name: str, model_path: str | Path | None = None, config=None) -> Policy:
+    """A ``ContactPlannerPolicy`` driven by a SAC model (shipped one for ``name`` by default)."""
+    path = Path(model_path) if model_path is not None else MODEL_DIR / SHIPPED_MODELS[name]
+    return ContactPlannerPolicy(sb3_planner(load_sac_model(path)), config, name=name)

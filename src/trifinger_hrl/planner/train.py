@@ -1,0 +1,223 @@
+"""``trifinger-hrl train``: SAC over ``HighLevelEnv``, resumable, keeping the best model.
+
+Output folder::
+
+    OUT/checkpoint/model.zip, replay_buffer.pkl, state.json   (written after every step)
+    OUT/best_model.zip, OUT/best.json                         (best periodic evaluation)
+    OUT/episodes.csv      one row per training episode (paper reward, official score, drops)
+    OUT/evaluations.csv   one row per periodic evaluation
+    OUT/logs/session_N/   SB3's CSV and tensorboard logs of the N-th (resumed) session
+
+Every file is replaced atomically, so a kill at any moment leaves the last
+complete checkpoint; ``--resume`` continues from it with the replay buffer, the
+step count and the best score. Ctrl-C saves a checkpoint before exiting.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from trifinger_hrl import official  # noqa: F401  (imports the old gym quietly, before SB3)
+from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
+
+
+def _write_json_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)
+
+
+def _append_csv(path: Path, row: dict) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(row))
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+
+
+def _make_env(config: PlannerEnvConfig, seed: int):
+    def make():
+        from stable_baselines3.common.monitor import Monitor
+
+        env = Monitor(HighLevelEnv(config))
+        env.reset(seed=seed)
+        return env
+
+    return make
+
+
+def evaluate_planner(model, config: PlannerEnvConfig, seeds: list[int]) -> list[float]:
+    """Official score of the deterministic planner on the episodes of ``seeds``."""
+    env = HighLevelEnv(config)
+    scores = []
+    for seed in seeds:
+        observation, _ = env.reset(seed=seed)
+        done = False
+        info: dict = {}
+        while not done:
+            action, _ = model.predict(observation, deterministic=True)
+            observation, _, done, _, info = env.step(action)
+        scores.append(info["episode_score"])
+    return scores
+
+
+class _Checkpoint:
+    def __init__(self, out: Path) -> None:
+        self.dir = out / "checkpoint"
+        self.model = self.dir / "model.zip"
+        self.buffer = self.dir / "replay_buffer.pkl"
+        self.state = self.dir / "state.json"
+
+    def exists(self) -> bool:
+        return self.model.is_file() and self.buffer.is_file() and self.state.is_file()
+
+    def save(self, model, state: dict) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        model.save(self.dir / "model.tmp.zip")
+        model.save_replay_buffer(self.dir / "replay_buffer.tmp.pkl")
+        os.replace(self.dir / "model.tmp.zip", self.model)
+        os.replace(self.dir / "replay_buffer.tmp.pkl", self.buffer)
+        _write_json_atomic(self.state, state)
+
+
+def train(options: TrainOptions) -> Path:
+    """Train (or resume) and return the path of the best model."""
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    torch.set_num_threads(1)  # tiny networks: threads only fight the simulator for cores
+    out = options.out
+    checkpoint = _Checkpoint(out)
+    options_file = out / "options.json"
+    if options.resume:
+        if not checkpoint.exists():
+            raise TrainingError(f"--resume: no complete checkpoint in {checkpoint.dir}")
+        state = json.loads(checkpoint.state.read_text())
+    else:
+        if checkpoint.exists():
+            raise TrainingError(
+                f"{out} already holds a training run; pass --resume or choose another --out"
+            )
+        state = {"session": 0, "best_score": None, "episodes": 0, "wall_s": 0.0}
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json_atomic(options_file, {k: str(v) for k, v in dataclasses.asdict(options).items()})
+    state["session"] += 1
+
+    config = options.env_config()
+    makers = [
+        _make_env(config, options.seed * 1000 + state["session"] * 100 + i)
+        for i in range(options.envs)
+    ]
+    env = DummyVecEnv(makers) if options.envs == 1 else SubprocVecEnv(makers, "spawn")
+    if options.resume:
+        model = SAC.load(checkpoint.model, env=env, device="cpu")
+        model.load_replay_buffer(checkpoint.buffer)
+    else:
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=options.learning_rate,
+            buffer_size=max(10_000, 2 * options.steps),
+            learning_starts=options.learning_starts,
+            batch_size=options.batch_size,
+            gamma=options.gamma,
+            train_freq=1,
+            gradient_steps=options.gradient_steps,
+            policy_kwargs={"net_arch": [options.hidden, options.hidden]},
+            seed=options.seed,
+            device="cpu",
+        )
+    log_dir = out / "logs" / f"session_{state['session']}"
+    model.set_logger(configure(str(log_dir), ["csv", "tensorboard"]))
+    eval_seeds = options.eval_seed_list()
+
+    class Progress(BaseCallback):
+        """Progress bar and episode log every step; evaluation and checkpoint after each
+        collected step (its transition is in the buffer, its updates not yet done)."""
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=options.steps, initial=self.num_timesteps, unit="decision")
+            self.started = time.perf_counter()
+            self.wall0 = state["wall_s"]
+            self.next_eval = (self.num_timesteps // options.eval_every + 1) * options.eval_every
+            self.tracking = np.zeros(options.envs)  # paper reward of the running episodes
+
+        def _on_step(self) -> bool:
+            state["wall_s"] = self.wall0 + time.perf_counter() - self.started
+            for i, info in enumerate(self.locals["infos"]):
+                for name, value in info["reward_terms"].items():
+                    self.logger.record_mean(f"reward/{name}", value)
+                self.tracking[i] += info["reward_terms"]["tracking"]
+                if "episode_score" in info:
+                    state["episodes"] += 1
+                    _append_csv(
+                        out / "episodes.csv",
+                        {
+                            "step": self.num_timesteps,
+                            "episode": state["episodes"],
+                            "paper_reward": round(self.tracking[i], 3),
+                            "reward": round(info["episode"]["r"], 3),
+                            "official_score": round(info["episode_score"], 1),
+                            "wall_s": round(state["wall_s"], 1),
+                        },
+                    )
+                    self.tracking[i] = 0.0
+                    self.bar.set_postfix(last_score=f"{info['episode_score']:.0f}")
+            self.bar.update(self.num_timesteps - self.bar.n)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += options.eval_every
+                self._evaluate()
+            state["steps"] = self.num_timesteps
+            checkpoint.save(self.model, state)
+
+        def _evaluate(self) -> None:
+            scores = evaluate_planner(self.model, config, eval_seeds)
+            score = float(np.mean(scores))
+            self.logger.record("eval/official_score", score)
+            _append_csv(
+                out / "evaluations.csv",
+                {
+                    "step": self.num_timesteps,
+                    "official_score": round(score, 1),
+                    "wall_s": round(state["wall_s"], 1),
+                },
+            )
+            if state["best_score"] is None or score > state["best_score"]:
+                state["best_score"] = score
+                self.model.save(out / "best_model.tmp.zip")
+                os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+                _write_json_atomic(
+                    out / "best.json", {"step": self.num_timesteps, "official_score": score}
+                )
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    remaining = options.steps - model.num_timesteps
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=Progress(), reset_num_timesteps=False)
+    except KeyboardInterrupt:
+        checkpoint.save(model, state)
+        env.close()
+        raise
+    env.close()
+    if not (out / "best_model.zip").exists():  # no evaluation fell inside the budget
+        model.save(out / "best_model.zip")
+    return out / "best_model.zip"

@@ -1,0 +1,61 @@
+"""Options of ``trifinger-hrl train``: a dataclass whose fields become the CLI flags.
+
+Kept apart from ``train`` so that the CLI can build its parser without importing
+the simulator or stable-baselines3 (the real-robot path loads neither).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from trifinger_hrl.platform.randomized import TRAINING_RANDOMIZATION
+
+
+class TrainingError(RuntimeError):
+    """Training cannot start or resume with the given folder and options."""
+
+
+@dataclass(frozen=True)
+class TrainOptions:
+    """Options of ``trifinger-hrl train`` (each field is a command-line flag)."""
+
+    out: Path = field(default=Path("runs/sac"), metadata={"help": "output folder"})
+    dr: bool = field(default=True, metadata={"help": "domain randomization (TP+CP+DR)"})
+    steps: int = field(default=400, metadata={"help": "high-level steps (contact decisions)"})
+    envs: int = field(default=1, metadata={"help": "parallel environment processes"})
+    resume: bool = field(default=False, metadata={"help": "continue from OUT/checkpoint"})
+    seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
+    episode_s: float = field(default=120.0, metadata={"help": "episode length [s]"})
+    eval_every: int = field(default=100, metadata={"help": "steps between evaluations"})
+    eval_seeds: str = field(default="1000", metadata={"help": "comma-separated eval seeds"})
+    learning_starts: int = field(default=30, metadata={"help": "random steps before learning"})
+    gradient_steps: int = field(default=16, metadata={"help": "SAC updates per step"})
+    batch_size: int = field(default=128, metadata={"help": "SAC minibatch"})
+    gamma: float = field(default=0.9, metadata={"help": "discount per decision"})
+    learning_rate: float = field(default=3e-4, metadata={"help": "Adam step size"})
+    hidden: int = field(default=64, metadata={"help": "units in each of 2 hidden layers"})
+
+    def __post_init__(self) -> None:
+        positive = ("steps", "envs", "eval_every", "gradient_steps", "batch_size", "hidden")
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise TrainingError(f"--{name.replace('_', '-')} must be ≥ 1")
+        if not 0.0 < self.gamma < 1.0:
+            raise TrainingError("--gamma must be in (0, 1)")
+        if not 1.0 <= self.episode_s <= 120.0:
+            raise TrainingError("--episode-s must be in [1, 120]")
+        self.eval_seed_list()  # validate
+
+    def eval_seed_list(self) -> list[int]:
+        try:
+            return [int(s) for s in self.eval_seeds.split(",") if s.strip()]
+        except ValueError:
+            raise TrainingError(f"--eval-seeds must be integers, got {self.eval_seeds!r}") from None
+
+    def env_config(self):
+        """The ``PlannerEnvConfig`` of the training episodes."""
+        from trifinger_hrl.planner.env import PlannerEnvConfig
+
+        dynamics = TRAINING_RANDOMIZATION if self.dr else None
+        return PlannerEnvConfig(dynamics=dynamics, n_steps=round(self.episode_s * 1000))

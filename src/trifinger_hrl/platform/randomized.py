@@ -1,0 +1,220 @@
+"""Domain randomization and perturbed dynamics for the PyBullet platform.
+
+``DynamicsRanges`` says how far each physical or sensing quantity may be moved
+from the simulator's nominal value; ``sample`` draws one ``DynamicsSample``
+(applied at reset) and ``make_randomized_platform`` builds a
+``TriFingerPlatform`` that has it:
+
+- physics (PyBullet ``changeDynamics``): cube mass, cube lateral friction,
+  fingertip lateral friction, joint damping;
+- camera delay: the platform's own ``camera_delay_steps``;
+- command latency and object-position noise: the ``RandomizedPlatform`` wrapper.
+  It applies the action appended ``latency_steps`` ticks earlier (the first
+  ones are holds) and adds one Gaussian offset, clipped to
+  ``position_noise_m`` per axis, to the object position of each camera frame.
+
+The policy sees the noisy pose; ``get_true_camera_observation`` gives the
+undisturbed one, which the episode loop scores.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.platform.command import JointCommand, to_platform_action
+
+Range = tuple[float, float]
+
+
+def _check_range(name: str, value: Range, lowest: float = 0.0) -> None:
+    low, high = value
+    if not (np.isfinite(low) and np.isfinite(high) and lowest <= low <= high):
+        raise ValueError(f"{name} must be a range ({lowest} ≤ low ≤ high), got {value}")
+
+
+@dataclass(frozen=True)
+class DynamicsRanges:
+    """Ranges to draw from at every reset; all draws are uniform.
+
+    Scales multiply the simulator's nominal value (cube 0.094 kg, cube friction 1.0,
+    fingertip friction 0.5); joint damping is absolute because PyBullet's nominal is 0.
+    """
+
+    cube_mass_scale: Range = (0.8, 1.2)  # ±20 %
+    cube_friction_scale: Range = (0.6, 1.0)
+    tip_friction_scale: Range = (0.6, 1.2)
+    joint_damping_Nms_per_rad: Range = (0.0, 0.02)
+    latency_steps: tuple[int, int] = (0, 3)  # command latency [ticks], inclusive
+    camera_delay_steps: tuple[int, int] = (70, 110)  # inclusive; the platform's nominal is 90
+    position_noise_m: float = 0.002  # per-axis bound of the noise of each camera frame
+
+    def __post_init__(self) -> None:
+        _check_range("cube_mass_scale", self.cube_mass_scale, 1e-3)
+        _check_range("cube_friction_scale", self.cube_friction_scale)
+        _check_range("tip_friction_scale", self.tip_friction_scale)
+        _check_range("joint_damping_Nms_per_rad", self.joint_damping_Nms_per_rad)
+        _check_range("latency_steps", self.latency_steps)
+        _check_range("camera_delay_steps", self.camera_delay_steps)
+        if not (0.0 <= self.position_noise_m < 0.05):
+            raise ValueError(f"position_noise_m must be in [0, 0.05), got {self.position_noise_m}")
+
+    def sample(self, rng: np.random.Generator) -> DynamicsSample:
+        def uniform(value: Range) -> float:
+            return float(rng.uniform(value[0], value[1]))
+
+        return DynamicsSample(
+            cube_mass_kg=robot.CUBE_MASS_KG * uniform(self.cube_mass_scale),
+            cube_friction=NOMINAL_CUBE_FRICTION * uniform(self.cube_friction_scale),
+            tip_friction=NOMINAL_TIP_FRICTION * uniform(self.tip_friction_scale),
+            joint_damping_Nms_per_rad=uniform(self.joint_damping_Nms_per_rad),
+            latency_steps=int(rng.integers(self.latency_steps[0], self.latency_steps[1] + 1)),
+            camera_delay_steps=int(
+                rng.integers(self.camera_delay_steps[0], self.camera_delay_steps[1] + 1)
+            ),
+            position_noise_m=self.position_noise_m,
+            noise_seed=int(rng.integers(2**31)),
+        )
+
+
+NOMINAL_CUBE_FRICTION = 1.0  # trifinger_simulation's ColoredCubeV2
+NOMINAL_TIP_FRICTION = 0.5  # robot_properties_fingers URDF
+
+#: The simulator as it is (every range a point): TP+CP trains on it.
+NOMINAL = DynamicsRanges(
+    cube_mass_scale=(1.0, 1.0),
+    cube_friction_scale=(1.0, 1.0),
+    tip_friction_scale=(1.0, 1.0),
+    joint_damping_Nms_per_rad=(0.0, 0.0),
+    latency_steps=(0, 0),
+    camera_delay_steps=(robot.CAMERA_DELAY_STEPS, robot.CAMERA_DELAY_STEPS),
+    position_noise_m=0.0,
+)
+#: Training-time randomization of TP+CP+DR (the issue's list).
+TRAINING_RANDOMIZATION = DynamicsRanges()
+#: The ablation's perturbed test dynamics: heavier or lighter, more slippery, noisier.
+PERTURBED_DYNAMICS = DynamicsRanges(
+    cube_mass_scale=(0.75, 1.3),
+    cube_friction_scale=(0.6, 1.0),
+    tip_friction_scale=(1.0, 1.0),
+    joint_damping_Nms_per_rad=(0.0, 0.0),
+    latency_steps=(0, 0),
+    camera_delay_steps=(90, 90),
+    position_noise_m=0.002,
+)
+
+
+@dataclass(frozen=True)
+class DynamicsSample:
+    """One draw of ``DynamicsRanges``: the values a platform is built with."""
+
+    cube_mass_kg: float
+    cube_friction: float
+    tip_friction: float
+    joint_damping_Nms_per_rad: float
+    latency_steps: int
+    camera_delay_steps: int
+    position_noise_m: float
+    noise_seed: int = 0
+
+
+@dataclass
+class _Pose:
+    position: np.ndarray
+    orientation: np.ndarray
+    confidence: float
+
+
+@dataclass
+class NoisyCameraObservation:
+    """The camera observation with a disturbed object position (same fields as used)."""
+
+    object_pose: _Pose
+    filtered_object_pose: _Pose
+    cameras: list = field(default_factory=list)
+
+
+class RandomizedPlatform:
+    """``TriFingerPlatform`` with command latency and object-position noise.
+
+    Everything not overridden is forwarded to the wrapped platform, so it has the
+    same interface (``Action``, ``store_action_log``, ``get_timestamp_ms`` …).
+    """
+
+    def __init__(self, platform, sample: DynamicsSample) -> None:
+        self._platform = platform
+        self.sample = sample
+        self._pending = collections.deque()
+        self._rng = np.random.default_rng(sample.noise_seed)
+        self._frame_timestamp = None
+        self._noise_m = np.zeros(3)
+
+    def __getattr__(self, name):
+        return getattr(self._platform, name)
+
+    def append_desired_action(self, action):
+        self._pending.append(action)
+        if len(self._pending) > self.sample.latency_steps:
+            applied = self._pending.popleft()
+        else:
+            applied = to_platform_action(self._platform, JointCommand.hold())
+        return self._platform.append_desired_action(applied)
+
+    def get_true_camera_observation(self, t: int):
+        return self._platform.get_camera_observation(t)
+
+    def get_camera_observation(self, t: int) -> NoisyCameraObservation:
+        true = self._platform.get_camera_observation(t)
+        timestamp = true.cameras[0].timestamp
+        if timestamp != self._frame_timestamp:  # a new frame: a new noise draw
+            self._frame_timestamp = timestamp
+            bound = self.sample.position_noise_m
+            self._noise_m = np.clip(self._rng.normal(0.0, bound / 2, 3), -bound, bound)
+        poses = []
+        for pose in (true.object_pose, true.filtered_object_pose):
+            position = np.asarray(pose.position, dtype=float) + self._noise_m
+            poses.append(_Pose(position, np.asarray(pose.orientation), pose.confidence))
+        return NoisyCameraObservation(poses[0], poses[1], list(true.cameras))
+
+
+def apply_physics(platform, sample: DynamicsSample) -> None:
+    """Set the sample's masses, frictions and damping in the platform's PyBullet world."""
+    import pybullet
+
+    finger = platform.simfinger
+    client = finger._pybullet_client_id
+    pybullet.changeDynamics(
+        platform.cube._object_id,
+        -1,
+        mass=sample.cube_mass_kg,
+        lateralFriction=sample.cube_friction,
+        physicsClientId=client,
+    )
+    for link in finger.pybullet_tip_link_indices:
+        pybullet.changeDynamics(
+            finger.finger_id, link, lateralFriction=sample.tip_friction, physicsClientId=client
+        )
+    for link in finger.pybullet_link_indices:
+        pybullet.changeDynamics(
+            finger.finger_id,
+            link,
+            jointDamping=sample.joint_damping_Nms_per_rad,
+            physicsClientId=client,
+        )
+
+
+def make_randomized_platform(sample: DynamicsSample) -> RandomizedPlatform:
+    """A simulator platform at the official start pose with ``sample``'s dynamics."""
+    from trifinger_hrl.official import TriFingerPlatform, move_cube
+
+    start_pose = move_cube.Pose(position=robot.INITIAL_CUBE_POS_WORLD)
+    platform = TriFingerPlatform(
+        visualization=False,
+        initial_object_pose=start_pose,
+        camera_delay_steps=sample.camera_delay_steps,
+    )
+    apply_physics(platform, sample)
+    return RandomizedPlatform(platform, sample)

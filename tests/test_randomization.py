@@ -1,0 +1,115 @@
+"""Domain randomization: draws stay in range and really change the simulator."""
+
+import dataclasses
+
+import numpy as np
+import pybullet
+import pytest
+
+from trifinger_hrl import robot
+from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.platform.randomized import (
+    NOMINAL,
+    PERTURBED_DYNAMICS,
+    TRAINING_RANDOMIZATION,
+    DynamicsRanges,
+    make_randomized_platform,
+)
+
+
+@pytest.mark.parametrize("ranges", [TRAINING_RANDOMIZATION, PERTURBED_DYNAMICS])
+def test_draws_stay_within_their_ranges(ranges):
+    rng = np.random.default_rng(0)
+    samples = [ranges.sample(rng) for _ in range(300)]
+
+    def within(values, bounds, scale=1.0):
+        values = np.array(values)
+        return np.all(values >= bounds[0] * scale - 1e-12) and np.all(
+            values <= bounds[1] * scale + 1e-12
+        )
+
+    assert within([s.cube_mass_kg for s in samples], ranges.cube_mass_scale, robot.CUBE_MASS_KG)
+    assert within([s.cube_friction for s in samples], ranges.cube_friction_scale)
+    assert within([s.tip_friction for s in samples], ranges.tip_friction_scale, 0.5)
+    assert within([s.joint_damping_Nms_per_rad for s in samples], ranges.joint_damping_Nms_per_rad)
+    latency = {s.latency_steps for s in samples}
+    delay = {s.camera_delay_steps for s in samples}
+    assert min(latency) >= ranges.latency_steps[0] and max(latency) <= ranges.latency_steps[1]
+    assert min(delay) >= ranges.camera_delay_steps[0]
+    assert max(delay) <= ranges.camera_delay_steps[1]
+    if ranges is TRAINING_RANDOMIZATION:  # the whole range is used, ends included
+        assert latency == {0, 1, 2, 3} and min(delay) == 70 and max(delay) == 110
+
+
+def test_bad_ranges_are_rejected():
+    with pytest.raises(ValueError, match="cube_mass_scale"):
+        DynamicsRanges(cube_mass_scale=(1.2, 0.8))
+    with pytest.raises(ValueError, match="position_noise_m"):
+        DynamicsRanges(position_noise_m=-0.001)
+
+
+def test_sample_changes_the_pybullet_world():
+    sample = dataclasses.replace(
+        TRAINING_RANDOMIZATION.sample(np.random.default_rng(1)),
+        cube_mass_kg=0.11,
+        cube_friction=0.7,
+        tip_friction=0.4,
+        joint_damping_Nms_per_rad=0.015,
+        camera_delay_steps=75,
+    )
+    platform = make_randomized_platform(sample)
+    finger = platform.simfinger
+    client = finger._pybullet_client_id
+    mass, friction = pybullet.getDynamicsInfo(platform.cube._object_id, -1, client)[:2]
+    assert mass == pytest.approx(0.11) and friction == pytest.approx(0.7)
+    for link in finger.pybullet_tip_link_indices:
+        assert pybullet.getDynamicsInfo(finger.finger_id, link, client)[1] == pytest.approx(0.4)
+    assert platform._camera_delay_steps == 75
+
+
+def _joint_speed_after_push(damping_Nms_per_rad: float) -> float:
+    sample = dataclasses.replace(
+        NOMINAL.sample(np.random.default_rng(0)), joint_damping_Nms_per_rad=damping_Nms_per_rad
+    )
+    platform = make_randomized_platform(sample)
+    torque = np.zeros(9)
+    torque[0] = 0.2
+    for _ in range(100):
+        t = platform.append_desired_action(to_platform_action(platform, JointCommand(torque)))
+    return abs(platform.get_robot_observation(t).velocity[0])
+
+
+def test_joint_damping_slows_the_fingers():
+    """PyBullet's joint-info table keeps the URDF value, so check the motion itself."""
+    free, damped = _joint_speed_after_push(0.0), _joint_speed_after_push(0.02)
+    assert damped < 0.95 * free
+
+
+def test_latency_delays_the_applied_action():
+    sample = dataclasses.replace(NOMINAL.sample(np.random.default_rng(0)), latency_steps=3)
+    platform = make_randomized_platform(sample)
+    torques = [np.full(9, 0.01 * (i + 1)) for i in range(6)]
+    applied = []
+    for torque in torques:
+        t = platform.append_desired_action(to_platform_action(platform, JointCommand(torque)))
+        applied.append(np.asarray(platform.get_desired_action(t).torque))
+    for i in range(3):  # the first three ticks hold
+        np.testing.assert_allclose(applied[i], 0.0)
+    for i in range(3, 6):
+        np.testing.assert_allclose(applied[i], torques[i - 3])
+
+
+def test_position_noise_is_bounded_and_fixed_within_a_frame():
+    sample = dataclasses.replace(NOMINAL.sample(np.random.default_rng(0)), position_noise_m=0.002)
+    platform = make_randomized_platform(sample)
+    hold = to_platform_action(platform, JointCommand.hold())
+    noise = {}
+    for _ in range(600):
+        t = platform.append_desired_action(hold)
+        seen = platform.get_camera_observation(t)
+        true = platform.get_true_camera_observation(t)
+        offset = seen.filtered_object_pose.position - true.filtered_object_pose.position
+        assert np.all(np.abs(offset) <= 0.002 + 1e-12)
+        noise.setdefault(true.cameras[0].timestamp, set()).add(tuple(np.round(offset, 12)))
+    assert all(len(offsets) == 1 for offsets in noise.values())  # one draw per frame
+    assert len({next(iter(o)) for o in noise.values()}) == len(noise) > 3  # new per frame

@@ -1,0 +1,112 @@
+"""``trifinger-hrl train`` with a tiny budget: saves, survives a kill, resumes, loads."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.planner.learned import InvalidModelError
+from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+
+BIN = Path(sys.executable).parent
+TINY = [
+    "--episode-s", "2", "--eval-every", "3", "--eval-seeds", "5", "--learning-starts", "1",
+    "--gradient-steps", "1", "--batch-size", "2", "--no-dr",
+]  # fmt: skip
+
+
+def train(out, *args, wait=True):
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), *TINY, *args]
+    if not wait:
+        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(command, capture_output=True, text=True, timeout=600)
+
+
+def checkpoint_steps(out: Path) -> int:
+    state = out / "checkpoint" / "state.json"
+    return json.loads(state.read_text())["steps"] if state.is_file() else 0
+
+
+def wait_for_steps(out: Path, steps: int, proc) -> None:
+    deadline = time.monotonic() + 300
+    while checkpoint_steps(out) < steps:
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline, "training made no progress"
+        time.sleep(0.2)
+
+
+def buffer_size(out: Path) -> int:
+    import pickle
+
+    with (out / "checkpoint" / "replay_buffer.pkl").open("rb") as handle:
+        buffer = pickle.load(handle)
+    return buffer.size()
+
+
+@pytest.mark.slow
+def test_train_kill_resume_and_load(tmp_path, trajectory):
+    out = tmp_path / "run"
+    proc = train(out, "--steps", "50", wait=False)
+    wait_for_steps(out, 2, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = checkpoint_steps(out)
+    assert killed_at >= 2 and buffer_size(out) == killed_at  # nothing of it lost
+
+    resumed = train(out, "--steps", "5", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    state = json.loads((out / "checkpoint" / "state.json").read_text())
+    assert state["steps"] == 5 and state["session"] == 2
+    assert buffer_size(out) == 5  # the buffer carried over and grew
+    with zipfile.ZipFile(out / "checkpoint" / "model.zip") as archive:
+        assert "policy.pth" in archive.namelist()
+    assert (out / "best_model.zip").is_file() and (out / "evaluations.csv").is_file()
+    assert (out / "logs" / "session_1").is_dir() and (out / "logs" / "session_2").is_dir()
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert rows[0].startswith("step,episode,paper_reward") and len(rows) >= 3
+
+    policy = load_policy(f"sac:{out / 'best_model.zip'}")
+    result = run_episode(
+        policy, trajectory, make_platform("sim"), 800, safety_config=SIMULATION_SAFETY
+    )
+    assert result.commands_over_limits == 0 and policy.name == "sac"
+
+
+@pytest.mark.slow
+def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
+    out = tmp_path / "run"
+    proc = train(out, "--steps", "50", wait=False)
+    wait_for_steps(out, 1, proc)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "train: interrupted" in stderr
+    assert checkpoint_steps(out) >= 1 and "Traceback" not in stderr
+
+
+def test_train_rejects_bad_input(tmp_path):
+    proc = train(tmp_path / "none", "--resume")
+    assert proc.returncode == 2 and "no complete checkpoint" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    proc = train(tmp_path / "x", "--gamma", "1.5")
+    assert proc.returncode == 2 and "--gamma" in proc.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_corrupt_model_is_a_clear_error(tmp_path):
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(InvalidModelError, match="cannot load"):
+        load_policy(f"sac:{bad}")
+    with pytest.raises(InvalidModelError, match="does not exist"):
+        load_policy(f"sac:{tmp_path / 'missing.zip'}")
+    assert not os.path.exists(tmp_path / "missing.zip")
