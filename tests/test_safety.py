@@ -91,11 +91,10 @@ def _reference_filter(config, torque, position, q, dq):
     over = any(abs(x) > limit for x in torque)
     target = None
     if position is not None:
-        over = over or any(
-            p < lo or p > hi
-            for p, lo, hi in zip(position, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
-        )
-        target = np.array([min(max(p, lo), hi) for p, lo, hi in zip(position, low, high)])
+        hard = zip(position, robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD, strict=True)
+        over = over or any(p < lo or p > hi for p, lo, hi in hard)
+        soft = zip(position, low, high, strict=True)
+        target = np.array([min(max(p, lo), hi) for p, lo, hi in soft])
     for j in range(robot.N_JOINTS):
         if (q[j] > high[j] and out[j] > 0) or (q[j] < low[j] and out[j] < 0):
             out[j] = 0.0

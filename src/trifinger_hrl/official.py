@@ -1,33 +1,13 @@
 """The one place that imports ``trifinger_simulation``.
 
-Importing it pulls in the old ``gym`` package, which prints a multi-line notice
-on stderr, and ``pybullet``, which prints its build time from C. Command-line
-tools promise a single line on stderr for bad input, so the import happens here
-with stderr silenced, at the file-descriptor level. Everything else in the
-package takes the official modules from here.
+Importing it pulls in the old ``gym`` package and ``pybullet``, both of which print
+on stderr, so the import happens here inside ``quiet.silenced_stderr``. Everything
+else in the package takes the official modules from here.
 """
 
-import contextlib
-import io
-import os
-import sys
+from trifinger_hrl.quiet import silenced_stderr
 
-
-@contextlib.contextmanager
-def _silenced_stderr():
-    sys.stderr.flush()
-    saved_fd = os.dup(2)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 2)
-            with contextlib.redirect_stderr(io.StringIO()):
-                yield
-    finally:
-        os.dup2(saved_fd, 2)
-        os.close(saved_fd)
-
-
-with _silenced_stderr():
+with silenced_stderr():
     import pybullet  # noqa: F401  (prints its build time on import)
     import trifinger_simulation
     from trifinger_simulation import TriFingerPlatform, trifingerpro_limits

@@ -109,12 +109,11 @@ def load_sac_model(path: str | Path):
     Raises:
         InvalidModelError: for a missing, corrupt or mismatching file.
     """
-    from trifinger_hrl import official  # noqa: F401  (imports the old gym quietly, before SB3)
-
-    # isort: split
-    from stable_baselines3 import SAC
-
     from trifinger_hrl.planner.observation import OBS_DIM
+    from trifinger_hrl.quiet import silenced_stderr
+
+    with silenced_stderr():  # SB3 imports the old gym where installed, which prints
+        from stable_baselines3 import SAC
 
     path = Path(path)
     if not path.is_file():

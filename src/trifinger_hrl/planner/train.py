@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from trifinger_hrl import official  # noqa: F401  (imports the old gym quietly, before SB3)
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
 
@@ -93,10 +92,14 @@ class _Checkpoint:
 def train(options: TrainOptions) -> Path:
     """Train (or resume) and return the path of the best model."""
     import torch
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from trifinger_hrl.quiet import silenced_stderr
+
+    with silenced_stderr():  # SB3 imports the old gym where installed, which prints
+        from stable_baselines3 import SAC
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     torch.set_num_threads(1)  # tiny networks: threads only fight the simulator for cores
     out = options.out
