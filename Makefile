@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench lint clean
+.PHONY: venv demo test eval bench train ablation lint clean
 
 venv: $(STAMP)
 
@@ -28,9 +28,18 @@ eval: venv
 bench: venv
 	$(BIN)/trifinger-hrl bench
 
+# The two shipped planners (run side by side, one core each; see README "Results").
+train: venv
+	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --steps 600 --eval-every 150 --seed 1 & \
+	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --steps 600 --eval-every 150 --seed 1; \
+	wait
+
+ablation: venv
+	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
+
 lint: venv
 	$(BIN)/ruff check src tests evaluate_policy.py
 	$(BIN)/ruff format --check src tests evaluate_policy.py
 
 clean:
-	rm -rf $(VENV) demo eval bench .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo eval bench ablation .pytest_cache .ruff_cache
