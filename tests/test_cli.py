@@ -180,3 +180,30 @@ def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
     np.savez(not_a_log, x=np.zeros(3))
     assert_bad_input(cli("plot-log", str(not_a_log)), "is not a tick log")
     assert_bad_input(cli("plot-log", str(tmp_path / "missing.npz")), "log not found")
+
+
+def test_ablation_smoke(tmp_path):
+    out = tmp_path / "ablation"
+    proc = cli(
+        "ablation", "--n", "1", "--steps", "600", "--no-replay", "--workers", "2",
+        "--out", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads((out / "ablation.json").read_text())
+    assert [(r["variant"], r["dynamics"]) for r in rows] == [
+        (variant, dynamics)
+        for variant in ("TP", "TP+CP", "TP+CP+DR")
+        for dynamics in ("nominal", "perturbed")
+    ]
+    for row in rows:
+        assert row["score"]["n"] == 1 and row["score"]["mean"] < 0
+        assert 0.0 < row["paper_reward"]["mean"] <= 0.6  # at most 0.001 per tick
+    reports = {
+        name: json.loads((out / name / "report.json").read_text())
+        for name in ("TP_nominal", "TP_perturbed", "TP+CP+DR_perturbed")
+    }
+    assert reports["TP_perturbed"]["dynamics"] == "perturbed"
+    assert reports["TP_nominal"]["episodes"][0]["seed"] == 0
+    assert (out / "ablation.png").stat().st_size > 10_000
+    assert (out / "training_curves.png").stat().st_size > 10_000
+    assert "| TP+CP+DR | perturbed |" in (out / "ablation.md").read_text()

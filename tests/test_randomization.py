@@ -113,3 +113,19 @@ def test_position_noise_is_bounded_and_fixed_within_a_frame():
         noise.setdefault(true.cameras[0].timestamp, set()).add(tuple(np.round(offset, 12)))
     assert all(len(offsets) == 1 for offsets in noise.values())  # one draw per frame
     assert len({next(iter(o)) for o in noise.values()}) == len(noise) > 3  # new per frame
+
+
+def test_perturbed_episodes_draw_by_trajectory_seed():
+    """Every policy meets the same perturbation on the same trajectory."""
+    from trifinger_hrl.evaluation.evaluate import make_episode_platform
+
+    def mass(seed):
+        platform = make_episode_platform("perturbed", seed)
+        return platform.sample.cube_mass_kg
+
+    assert mass(3) == mass(3)
+    assert mass(3) != mass(4)
+    low, high = PERTURBED_DYNAMICS.cube_mass_scale
+    assert low * robot.CUBE_MASS_KG <= mass(5) <= high * robot.CUBE_MASS_KG
+    with pytest.raises(ValueError, match="unknown dynamics"):
+        make_episode_platform("windy", 0)

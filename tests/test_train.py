@@ -62,11 +62,17 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
     killed_at = checkpoint_steps(out)
     assert killed_at >= 2 and buffer_size(out) == killed_at  # nothing of it lost
 
-    resumed = train(out, "--steps", "5", "--resume")
+    # the run's own options apply on resume; a different --gamma here is ignored
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), "--resume"]
+    resumed = subprocess.run(
+        [*command, "--steps", "5", "--gamma", "0.5"], capture_output=True, text=True, timeout=600
+    )
     assert resumed.returncode == 0, resumed.stderr
     state = json.loads((out / "checkpoint" / "state.json").read_text())
     assert state["steps"] == 5 and state["session"] == 2
     assert buffer_size(out) == 5  # the buffer carried over and grew
+    saved = json.loads((out / "options.json").read_text())
+    assert saved["gamma"] == 0.9 and saved["episode_s"] == 2.0 and saved["steps"] == 5
     with zipfile.ZipFile(out / "checkpoint" / "model.zip") as archive:
         assert "policy.pth" in archive.namelist()
     assert (out / "best_model.zip").is_file() and (out / "evaluations.csv").is_file()

@@ -89,6 +89,17 @@ class _Checkpoint:
         _write_json_atomic(self.state, state)
 
 
+def _resumed_options(options_file: Path, given: TrainOptions) -> TrainOptions:
+    """The run's saved options; only ``--steps`` and ``--envs`` come from the new command."""
+    try:
+        saved = json.loads(options_file.read_text())
+        saved["out"] = Path(saved["out"])
+        run = TrainOptions(**saved)
+    except (OSError, ValueError, TypeError, KeyError) as err:
+        raise TrainingError(f"--resume: cannot read {options_file}: {err}") from None
+    return dataclasses.replace(run, out=given.out, steps=given.steps, envs=given.envs, resume=True)
+
+
 def train(options: TrainOptions) -> Path:
     """Train (or resume) and return the path of the best model."""
     import torch
@@ -109,6 +120,7 @@ def train(options: TrainOptions) -> Path:
         if not checkpoint.exists():
             raise TrainingError(f"--resume: no complete checkpoint in {checkpoint.dir}")
         state = json.loads(checkpoint.state.read_text())
+        options = _resumed_options(options_file, options)
     else:
         if checkpoint.exists():
             raise TrainingError(
@@ -116,7 +128,8 @@ def train(options: TrainOptions) -> Path:
             )
         state = {"session": 0, "best_score": None, "episodes": 0, "wall_s": 0.0}
     out.mkdir(parents=True, exist_ok=True)
-    _write_json_atomic(options_file, {k: str(v) for k, v in dataclasses.asdict(options).items()})
+    saved = dataclasses.asdict(options)
+    _write_json_atomic(options_file, {**saved, "out": str(options.out), "resume": False})
     state["session"] += 1
 
     config = options.env_config()

@@ -24,7 +24,13 @@ class TrainOptions:
     dr: bool = field(default=True, metadata={"help": "domain randomization (TP+CP+DR)"})
     steps: int = field(default=400, metadata={"help": "high-level steps (contact decisions)"})
     envs: int = field(default=1, metadata={"help": "parallel environment processes"})
-    resume: bool = field(default=False, metadata={"help": "continue from OUT/checkpoint"})
+    resume: bool = field(
+        default=False,
+        metadata={
+            "help": "continue from OUT/checkpoint with the run's options; "
+            "only --steps and --envs may change"
+        },
+    )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
     episode_s: float = field(default=120.0, metadata={"help": "episode length [s]"})
     eval_every: int = field(default=100, metadata={"help": "steps between evaluations"})
