@@ -30,8 +30,8 @@ bench: venv
 
 # The two shipped planners (run side by side, one core each; see README "Results").
 train: venv
-	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --steps 600 --eval-every 150 --seed 1 & \
-	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --steps 600 --eval-every 150 --seed 1; \
+	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --seed 1 & \
+	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --seed 1; \
 	wait
 
 ablation: venv

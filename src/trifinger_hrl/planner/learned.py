@@ -10,6 +10,13 @@ the latest action is the one the next grasp uses. The planner is either
   ``set_action`` (``HighLevelEnv``).
 
 Both therefore choose at the same moments from the same observation.
+
+The planner's action ``a ∈ [−1, 1]⁶`` maps to the contact-space action
+``LEARNED_ACTION_SCALE · a``: a trust region around the fixed TP contacts (``a = 0``)
+that keeps every contact on its finger's home face, up to ±1.5 cm sideways and
+±1 cm in height. The full space also reaches the neighbouring faces; in the first
+training runs its random contacts dropped the cube so often that 150 decisions
+taught nothing (deterministic evaluation −30 814, see README).
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, Phase,
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
 SHIPPED_MODELS = {"sac": "sac_tp_cp_dr.zip", "sac-nodr": "sac_tp_cp.zip"}
+LEARNED_ACTION_SCALE = 0.5  # planner action → contact-space action
 
 
 class InvalidModelError(ValueError):
@@ -90,7 +98,7 @@ class ContactPlannerPolicy(Policy):
         return command
 
     def _choose_contacts(self, view: CubeView) -> Contacts:
-        return contacts_from_action(self.action, view.yaw_rad)
+        return contacts_from_action(LEARNED_ACTION_SCALE * self.action, view.yaw_rad)
 
 
 def sb3_planner(model) -> Planner:

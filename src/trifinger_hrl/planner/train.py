@@ -152,6 +152,7 @@ def train(options: TrainOptions) -> Path:
             gamma=options.gamma,
             train_freq=1,
             gradient_steps=options.gradient_steps,
+            ent_coef=f"auto_{options.initial_entropy}",
             policy_kwargs={"net_arch": [options.hidden, options.hidden]},
             seed=options.seed,
             device="cpu",

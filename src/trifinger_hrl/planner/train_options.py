@@ -22,7 +22,7 @@ class TrainOptions:
 
     out: Path = field(default=Path("runs/sac"), metadata={"help": "output folder"})
     dr: bool = field(default=True, metadata={"help": "domain randomization (TP+CP+DR)"})
-    steps: int = field(default=400, metadata={"help": "high-level steps (contact decisions)"})
+    steps: int = field(default=500, metadata={"help": "high-level steps (contact decisions)"})
     envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     resume: bool = field(
         default=False,
@@ -33,7 +33,7 @@ class TrainOptions:
     )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
     episode_s: float = field(default=120.0, metadata={"help": "episode length [s]"})
-    eval_every: int = field(default=100, metadata={"help": "steps between evaluations"})
+    eval_every: int = field(default=125, metadata={"help": "steps between evaluations"})
     eval_seeds: str = field(default="1000", metadata={"help": "comma-separated eval seeds"})
     learning_starts: int = field(default=30, metadata={"help": "random steps before learning"})
     gradient_steps: int = field(default=16, metadata={"help": "SAC updates per step"})
@@ -41,12 +41,17 @@ class TrainOptions:
     gamma: float = field(default=0.9, metadata={"help": "discount per decision"})
     learning_rate: float = field(default=3e-4, metadata={"help": "Adam step size"})
     hidden: int = field(default=64, metadata={"help": "units in each of 2 hidden layers"})
+    initial_entropy: float = field(
+        default=0.1, metadata={"help": "initial SAC entropy coefficient (then tuned)"}
+    )
 
     def __post_init__(self) -> None:
         positive = ("steps", "envs", "eval_every", "gradient_steps", "batch_size", "hidden")
         for name in positive:
             if getattr(self, name) < 1:
                 raise TrainingError(f"--{name.replace('_', '-')} must be ≥ 1")
+        if not self.initial_entropy > 0.0:
+            raise TrainingError("--initial-entropy must be > 0")
         if not 0.0 < self.gamma < 1.0:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
