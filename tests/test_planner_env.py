@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from stable_baselines3.common.env_checker import check_env
 
+from trifinger_hrl import robot
 from trifinger_hrl.evaluation.episode import run_episode
-from trifinger_hrl.planner.contact_space import ACTION_DIM
+from trifinger_hrl.planner.contact_space import ACTION_DIM, USABLE_FRACTION
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
-from trifinger_hrl.planner.learned import ContactPlannerPolicy
+from trifinger_hrl.planner.learned import LEARNED_ACTION_SCALE, ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, cube_tilt, planner_observation
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.factory import make_platform
@@ -86,7 +87,7 @@ def test_planner_policy_uses_its_action_at_the_grasp(trajectory):
 
     def planner(observation):
         calls.append(observation)
-        return np.array([0.0, 0.8, 0.0, 0.8, 0.0, 0.8])  # high on each home face
+        return np.array([0.0, 1.0, 0.0, 1.0, 0.0, 1.0])  # as high as allowed on each home face
 
     policy = ContactPlannerPolicy(planner)
     result = run_episode(
@@ -94,7 +95,8 @@ def test_planner_policy_uses_its_action_at_the_grasp(trajectory):
     )
     assert len(calls) == 1 and calls[0].shape == (OBS_DIM,)
     offsets = policy.skills._grasp.tip_offsets_world
-    assert np.all(offsets[:, 2] > 0.01)  # contacts above the cube's mid-height
+    height_m = LEARNED_ACTION_SCALE * USABLE_FRACTION * robot.CUBE_WIDTH_M / 2  # 9.75 mm
+    np.testing.assert_allclose(offsets[:, 2], height_m, atol=5e-4)
     assert result.commands_over_limits == 0
 
 
