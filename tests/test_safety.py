@@ -260,7 +260,8 @@ def standin_env(**extra):
     return env
 
 
-def test_real_backend_loads_no_simulator_code(tmp_path):
+@pytest.mark.parametrize("policy", ["default", "sac"])
+def test_real_backend_loads_no_simulator_code(tmp_path, policy):
     script = f"""
 import sys
 class Block:
@@ -269,7 +270,8 @@ class Block:
             raise ImportError('blocked: ' + name)
 sys.meta_path.insert(0, Block())
 from trifinger_hrl.cli import main
-code = main(['run', '[[0, [0, 0, 0.06]]]', '--steps', '300', '--log', r'{tmp_path / "log.npz"}'])
+log = r'{tmp_path / "log.npz"}'
+code = main(['run', '[[0, [0, 0, 0.06]]]', '--steps', '300', '--log', log, '--policy', '{policy}'])
 assert code == 0, code
 assert 'pybullet' not in sys.modules and 'trifinger_simulation' not in sys.modules
 print('no simulator')
