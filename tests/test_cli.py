@@ -207,3 +207,9 @@ def test_ablation_smoke(tmp_path):
     assert (out / "ablation.png").stat().st_size > 10_000
     assert (out / "training_curves.png").stat().st_size > 10_000
     assert "| TP+CP+DR | perturbed |" in (out / "ablation.md").read_text()
+    # a second identical call reuses every finished run; a different length does not
+    again = cli(
+        "ablation", "--n", "1", "--steps", "600", "--no-replay", "--out", str(out),
+    )  # fmt: skip
+    assert again.returncode == 0 and again.stdout.count("reusing") == 6, again.stdout
+    assert json.loads((out / "ablation.json").read_text()) == rows

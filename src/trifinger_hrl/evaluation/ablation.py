@@ -6,6 +6,11 @@ cube friction ×0.6–1.0, 2 mm tracking noise; the same draw per trajectory for
 every variant). Writes ``ablation.json``, ``ablation.md``, the bar chart
 ``ablation.png`` (paper reward and official score, mean ± std) and
 ``training_curves.png`` (from the ``*.episodes.csv`` shipped with each model).
+
+The runs take about an hour on two cores, so a variant whose ``report.json``
+already sits in the output folder, for the same policy, dynamics, trajectory
+seeds, episode length and replay choice, is reused instead of run again: an
+interrupted ablation resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trifinger_hrl import robot
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate
 from trifinger_hrl.evaluation.report import Summary
 from trifinger_hrl.task import Trajectory
@@ -77,31 +83,56 @@ def run_ablation(
             log = read_training_log(variant.training_log)
             training = Summary.of(list(log["paper_reward"][-10:]))
         for dynamics in DYNAMICS:
-            print(f"== {variant.label} ({variant.policy}), {dynamics} dynamics", flush=True)
-            extra = {} if n_steps is None else {"n_steps": n_steps}
-            report = evaluate(
-                variant.policy,
-                trajectories,
-                out_dir / f"{variant.label}_{dynamics}",
-                workers=workers,
-                replay=replay,
-                dynamics=dynamics,
-                **extra,
+            folder = out_dir / f"{variant.label}_{dynamics}"
+            replayed = replay and dynamics == "nominal"
+            steps = robot.EPISODE_STEPS if n_steps is None else n_steps
+            episodes = _finished_run(
+                folder, variant.policy, dynamics, trajectories, steps, replayed
             )
+            if episodes is not None:
+                print(f"== {variant.label}, {dynamics}: reusing {folder / 'report.json'}")
+                verified = None if not replayed else all(e["replay_verified"] for e in episodes)
+            else:
+                print(f"== {variant.label} ({variant.policy}), {dynamics} dynamics", flush=True)
+                report = evaluate(
+                    variant.policy, trajectories, folder, workers=workers, replay=replay,
+                    n_steps=steps, dynamics=dynamics,
+                )  # fmt: skip
+                episodes = [asdict(e) for e in report.episodes]
+                verified = report.all_replays_verified
             rows.append(
                 AblationRow(
                     variant=variant.label,
                     policy=variant.policy,
                     dynamics=dynamics,
-                    score=report.summary,
-                    paper_reward=Summary.of([e.paper_reward for e in report.episodes]),
-                    drops_per_episode=float(np.mean([e.drops for e in report.episodes])),
-                    replay_verified=report.all_replays_verified,
+                    score=Summary.of([e["score"] for e in episodes]),
+                    paper_reward=Summary.of([e["paper_reward"] for e in episodes]),
+                    drops_per_episode=float(np.mean([e["drops"] for e in episodes])),
+                    replay_verified=verified,
                     training_paper_reward=training,
                 )
             )
     write_ablation(rows, variants, out_dir)
     return rows
+
+
+def _finished_run(folder, policy, dynamics, trajectories, n_steps, replayed) -> list | None:
+    """The episodes of an earlier identical run in ``folder``, or None."""
+    path = Path(folder) / "report.json"
+    try:
+        report = json.loads(path.read_text())
+        episodes = report["episodes"]
+        same = (
+            report["policy"].split(" ")[0] == policy
+            and report["dynamics"] == dynamics
+            and [e["seed"] for e in episodes] == [seed for seed, _ in trajectories]
+            and None not in [seed for seed, _ in trajectories]
+            and all(e["steps"] == n_steps for e in episodes)
+            and all((e["replay_verified"] is not None) == replayed for e in episodes)
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return episodes if same else None
 
 
 def ablation_markdown(rows: list[AblationRow]) -> str:

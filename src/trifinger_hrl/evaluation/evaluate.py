@@ -86,6 +86,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         index=job.index,
         seed=job.seed,
         score=result.score,
+        steps=result.steps,
         paper_reward=paper_reward(result.trace.goal_world_m, result.trace.cube_pos_world_m),
         replay_verified=None if replay is None else replay.verified,
         replay_score=None if replay is None else replay.score,

@@ -16,6 +16,7 @@ class EpisodeReport:
     index: int
     seed: int | None  # trajectory seed, None for trajectories read from a file
     score: float  # computed during the run
+    steps: int  # episode length [ticks]
     paper_reward: float  # the seed paper's Σ 0.001·exp(−300‖goal − cube‖²), at most 120
     replay_verified: bool | None  # None when the replay was skipped
     replay_score: float | None
