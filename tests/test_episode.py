@@ -22,10 +22,12 @@ def test_unknown_policy_lists_known_names():
         trifinger_hrl.load_policy("magic")
 
 
-def test_default_is_the_heuristic_in_position_mode():
+def test_default_is_the_shipped_dr_planner_and_heuristic_uses_position_mode():
     policy = trifinger_hrl.load_policy("default")
-    assert type(policy).__name__ == "HeuristicPolicy"
+    assert type(policy).__name__ == "ContactPlannerPolicy" and policy.name == "sac"
     assert policy.skills.config.carry_mode == "position"
+    heuristic = trifinger_hrl.load_policy("heuristic")
+    assert heuristic.skills.config.carry_mode == "position"
     assert type(trifinger_hrl.load_policy("hold")).__name__ == "HoldPolicy"
 
 

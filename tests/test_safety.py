@@ -260,7 +260,7 @@ def standin_env(**extra):
     return env
 
 
-@pytest.mark.parametrize("policy", ["default", "sac"])
+@pytest.mark.parametrize("policy", ["default", "heuristic"])
 def test_real_backend_loads_no_simulator_code(tmp_path, policy):
     script = f"""
 import sys

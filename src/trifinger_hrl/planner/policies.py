@@ -90,7 +90,7 @@ _FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
 }
 _ALIASES: dict[str, str] = {
     "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
-    "default": "heuristic-position",
+    "default": "sac",  # TP+CP+DR scored better than heuristic, see README "Results"
 }
 
 
