@@ -27,7 +27,15 @@ TINY = [
 def train(out, *args, wait=True):
     command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), *TINY, *args]
     if not wait:
-        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # as from a terminal: a shell that started pytest in the background (nohup … &)
+        # passes SIGINT on as ignored, and Python then installs no Ctrl-C handler
+        return subprocess.Popen(
+            command,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
     return subprocess.run(command, capture_output=True, text=True, timeout=600)
 
 
