@@ -68,12 +68,6 @@ def clip_joint_targets(
     return np.minimum(np.maximum(position_rad, low_rad), high_rad)
 
 
-def clip_to_limits(command: JointCommand) -> JointCommand:
-    """Torques into ±``TORQUE_LIMIT_NM``, joint targets into the joint limits."""
-    position = None if command.position is None else clip_joint_targets(command.position)
-    return JointCommand(torque=clip_torque(command.torque), position=position)
-
-
 def _action_factory(platform):
     factory = getattr(platform, "Action", None)
     if factory is not None:
