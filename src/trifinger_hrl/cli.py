@@ -279,6 +279,21 @@ def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> No
             )
 
 
+def _add_protocol_options(parser: argparse.ArgumentParser, out_default: str) -> None:
+    """The episode-set flags of ``evaluate`` and ``ablation`` (read by
+    ``_trajectories_and_replay``)."""
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--trajectories", metavar="FILE", help="JSON: one trajectory or a list")
+    source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
+    parser.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    parser.add_argument(
+        "--out", default=out_default, help=f"output folder (default {out_default}/)"
+    )
+    parser.add_argument("--no-replay", action="store_true", help="skip the official replay check")
+    parser.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="trifinger-hrl", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -294,14 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="the official protocol: episodes, logs, replay, report")
     ev.add_argument("--policy", default="default", help=f"one of: {policies}")
-    source = ev.add_mutually_exclusive_group()
-    source.add_argument("--trajectories", metavar="FILE", help="JSON: one trajectory or a list")
-    source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
-    ev.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
-    ev.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    ev.add_argument("--out", default="eval", help="output folder (default eval/)")
-    ev.add_argument("--no-replay", action="store_true", help="skip the official replay check")
-    ev.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    _add_protocol_options(ev, out_default="eval")
     ev.add_argument(
         "--set",
         action="append",
@@ -318,14 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(func=cmd_evaluate)
 
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
-    ab_source = ab.add_mutually_exclusive_group()
-    ab_source.add_argument("--trajectories", metavar="FILE", help="JSON: a list of trajectories")
-    ab_source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
-    ab.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
-    ab.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
-    ab.add_argument("--out", default="ablation", help="output folder (default ablation/)")
-    ab.add_argument("--no-replay", action="store_true", help="skip the official replay check")
-    ab.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    _add_protocol_options(ab, out_default="ablation")
     ab.add_argument("--tp-cp", metavar="DIR", help="train output to use instead of sac-nodr")
     ab.add_argument("--tp-cp-dr", metavar="DIR", help="train output to use instead of sac")
     ab.set_defaults(func=cmd_ablation)

@@ -8,7 +8,12 @@ from trifinger_hrl.geometry import Contacts
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 from trifinger_hrl.planner.policies import Policy
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, SkillConfig
+from trifinger_hrl.skills.grasp_and_carry import (
+    ContactChooser,
+    CubeView,
+    GraspAndCarry,
+    SkillConfig,
+)
 
 HEURISTIC_ACTION = np.zeros(ACTION_DIM)  # every finger at the centre of its home face
 
@@ -17,12 +22,12 @@ def heuristic_contacts(view: CubeView) -> Contacts:
     return contacts_from_action(HEURISTIC_ACTION, view.yaw_rad)
 
 
-class HeuristicPolicy(Policy):
-    name = "heuristic"
+class SkillPolicy(Policy):
+    """A policy that runs ``GraspAndCarry`` with a contact chooser of its own."""
 
-    def __init__(self, config: SkillConfig | None = None) -> None:
+    def __init__(self, choose_contacts: ContactChooser, config: SkillConfig | None) -> None:
         super().__init__()
-        self.skills = GraspAndCarry(heuristic_contacts, config or SkillConfig())
+        self.skills = GraspAndCarry(choose_contacts, config or SkillConfig())
 
     def reset(self, trajectory) -> None:
         super().reset(trajectory)
@@ -38,3 +43,10 @@ class HeuristicPolicy(Policy):
 
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
         return self.skills.step(t, robot_observation, camera_observation)
+
+
+class HeuristicPolicy(SkillPolicy):
+    name = "heuristic"
+
+    def __init__(self, config: SkillConfig | None = None) -> None:
+        super().__init__(heuristic_contacts, config)

@@ -28,10 +28,10 @@ import numpy as np
 
 from trifinger_hrl.geometry import Contacts
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+from trifinger_hrl.planner.heuristic import SkillPolicy
 from trifinger_hrl.planner.observation import planner_observation
-from trifinger_hrl.planner.policies import Policy
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, Phase, SkillConfig
+from trifinger_hrl.skills.grasp_and_carry import CubeView, Phase, SkillConfig
 
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -43,33 +43,23 @@ class InvalidModelError(ValueError):
     """A planner checkpoint that cannot be loaded or does not fit the planner's spaces."""
 
 
-class ContactPlannerPolicy(Policy):
+class ContactPlannerPolicy(SkillPolicy):
     name = "planner"
 
     def __init__(
         self, planner: Planner | None = None, config: SkillConfig | None = None, name: str = ""
     ) -> None:
-        super().__init__()
+        super().__init__(self._choose_contacts, config)
         self.planner = planner
         self.name = name or self.name
-        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig())
         self.action = np.zeros(ACTION_DIM)
 
     def reset(self, trajectory) -> None:
         super().reset(trajectory)
-        self.skills.reset(self.trajectory)
         self.action = np.zeros(ACTION_DIM)
         self.decision_due = True
         self._drops_seen = 0
         self._goal_seen = 0
-
-    @property
-    def status(self) -> str:
-        return self.skills.phase.value
-
-    @property
-    def drops(self) -> int:
-        return self.skills.drops
 
     @property
     def held(self) -> bool:
@@ -138,7 +128,9 @@ def load_sac_model(path: str | Path):
     return model
 
 
-def learned_policy(name: str, model_path: str | Path | None = None, config=None) -> Policy:
+def learned_policy(
+    name: str, model_path: str | Path | None = None, config=None
+) -> ContactPlannerPolicy:
     """A ``ContactPlannerPolicy`` driven by a SAC model (shipped one for ``name`` by default)."""
     path = Path(model_path) if model_path is not None else MODEL_DIR / SHIPPED_MODELS[name]
     return ContactPlannerPolicy(sb3_planner(load_sac_model(path)), config, name=name)

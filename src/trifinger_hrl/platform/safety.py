@@ -218,8 +218,9 @@ class SafetyLayer:
         self.counts.command_over_limits += int(over)
 
         from_mid = q - self._soft_mid
-        if (np.abs(from_mid) > self._soft_half_range).any():
-            pushing_out = (np.abs(from_mid) > self._soft_half_range) & (from_mid * torque > 0.0)
+        beyond = np.abs(from_mid) > self._soft_half_range
+        if beyond.any():
+            pushing_out = beyond & (from_mid * torque > 0.0)
             if pushing_out.any():
                 self.counts.joint_limit_guard += 1
                 torque = np.where(pushing_out, 0.0, torque)
