@@ -16,7 +16,7 @@ from trifinger_hrl.evaluation.tick_log import InvalidLogError
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
-from trifinger_hrl.platform.factory import PLATFORM_KINDS, PlatformUnavailableError
+from trifinger_hrl.platform.factory import PLATFORM_KINDS, SIM_BACKENDS, PlatformUnavailableError
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
 from trifinger_hrl.skills.grasp_and_carry import SettingError
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
@@ -76,7 +76,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _trajectories_and_replay(args: argparse.Namespace):
-    """The trajectories of ``--trajectories`` or ``--n/--seed``, and whether to replay."""
+    """The trajectories of ``--trajectories`` or ``--n/--seed``, and whether to replay.
+
+    The official replay re-simulates nominal PyBullet, so it only applies there.
+    """
     from trifinger_hrl.evaluation.evaluate import seeded_trajectories
 
     _check_steps(args)
@@ -86,7 +89,11 @@ def _trajectories_and_replay(args: argparse.Namespace):
         if args.n < 1:
             raise CliInputError(f"--n must be at least 1, got {args.n}")
         trajectories = seeded_trajectories(args.n, args.seed)
-    replay = not args.no_replay
+    replayable = (
+        getattr(args, "dynamics", "nominal") == "nominal"
+        and getattr(args, "backend", "pybullet") == "pybullet"
+    )
+    replay = replayable and not args.no_replay
     if replay and args.steps != robot.EPISODE_STEPS:
         raise CliInputError(
             f"the official replay only accepts full {robot.EPISODE_STEPS}-step episodes; "
@@ -101,7 +108,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     settings = tuple(args.set)
     load_policy(args.policy, settings)
     trajectories, replay = _trajectories_and_replay(args)
-    replay = replay and args.dynamics == "nominal"
     report = evaluate(
         args.policy,
         trajectories,
@@ -111,6 +117,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         n_steps=args.steps,
         settings=settings,
         dynamics=args.dynamics,
+        backend=args.backend,
     )
     s = report.summary
     print(f"episodes: {s.n}  workers: {report.workers}  wall: {report.wall_s:.0f} s")
@@ -225,12 +232,16 @@ def cmd_plot_log(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.bench import bench_policy
+    from trifinger_hrl.evaluation.bench import backends_table, bench_backends, bench_policy
     from trifinger_hrl.task import sample_trajectory
 
     if args.ticks < 100:
         raise CliInputError(f"--ticks must be at least 100, got {args.ticks}")
     load_policy(args.policy)
+    if args.backends:
+        results = bench_backends(args.policy, sample_trajectory(args.seed), args.ticks)
+        print(backends_table(results, args.policy))
+        return 0
     result = bench_policy(args.policy, sample_trajectory(args.seed), args.ticks)
     print(result.table())
     return 0
@@ -323,6 +334,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="nominal",
         help="perturbed: cube mass ×0.75–1.3, friction ×0.6–1.0, 2 mm noise (no replay)",
     )
+    ev.add_argument(
+        "--backend",
+        choices=tuple(SIM_BACKENDS),
+        default="pybullet",
+        help="simulator (default pybullet, the official one; mujoco: no replay)",
+    )
     ev.set_defaults(func=cmd_evaluate)
 
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
@@ -354,6 +371,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--policy", default="default", help=f"one of: {policies}")
     bench.add_argument("--ticks", type=int, default=20000, help="ticks to time (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="trajectory seed (default 0)")
+    bench.add_argument(
+        "--backends",
+        action="store_true",
+        help="steps per second of PyBullet and MuJoCo, controller in the loop, in one run",
+    )
     bench.set_defaults(func=cmd_bench)
 
     tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")

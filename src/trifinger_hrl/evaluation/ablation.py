@@ -125,6 +125,7 @@ def _finished_run(folder, policy, dynamics, trajectories, n_steps, replayed) -> 
         same = (
             report["policy"].split(" ")[0] == policy
             and report["dynamics"] == dynamics
+            and report.get("backend", "pybullet") == "pybullet"
             and [e["seed"] for e in episodes] == [seed for seed, _ in trajectories]
             and None not in [seed for seed, _ in trajectories]
             and all(e["steps"] == n_steps for e in episodes)

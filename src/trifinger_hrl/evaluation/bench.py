@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
-from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.factory import SIM_BACKENDS, make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer
 from trifinger_hrl.task import Trajectory
 
@@ -86,3 +86,111 @@ def bench_policy(
         sim_s[k] = middle - start
         policy_s[k] = end - middle
     return BenchResult(policy_name, ticks, TickTimes.of(policy_s), TickTimes.of(sim_s))
+
+
+@dataclass(frozen=True)
+class BackendThroughput:
+    """Mean cost of one 1 kHz step on one backend; steps/s are throughputs (1 / mean)."""
+
+    backend: str
+    ticks: int
+    platform_mean_us: float  # append_desired_action + reading the observations
+    control_mean_us: float  # safety layer + policy.act + to_platform_action
+    bare_platform_mean_us: float  # the platform alone, holding still
+
+    @property
+    def loop_steps_per_s(self) -> float:
+        return 1e6 / (self.platform_mean_us + self.control_mean_us)
+
+    @property
+    def bare_steps_per_s(self) -> float:
+        return 1e6 / self.bare_platform_mean_us
+
+
+class _TimedLoop:
+    """One backend's episode, advanced in chunks so that two backends can take turns."""
+
+    def __init__(self, kind: str, policy_name: str | None, trajectory: Trajectory) -> None:
+        self.platform = make_platform(kind)
+        self.policy = None if policy_name is None else load_policy(policy_name)
+        if self.policy is not None:
+            self.policy.reset(trajectory)
+        self.safety = SafetyLayer(SIMULATION_SAFETY)
+        self.action = to_platform_action(self.platform, JointCommand.hold())
+        self.platform_s = 0.0
+        self.control_s = 0.0
+        self.ticks = 0
+
+    def advance(self, ticks: int) -> None:
+        platform, policy, safety = self.platform, self.policy, self.safety
+        for _ in range(ticks):
+            start = time.perf_counter()
+            t = platform.append_desired_action(self.action)
+            robot_obs = platform.get_robot_observation(t)
+            camera_obs = platform.get_camera_observation(t)
+            middle = time.perf_counter()
+            if policy is not None:
+                now_s = platform.get_timestamp_ms(t) / 1000.0
+                command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
+                self.action = to_platform_action(platform, command)
+            end = time.perf_counter()
+            self.platform_s += middle - start
+            self.control_s += end - middle
+        self.ticks += ticks
+
+
+def bench_backends(
+    policy_name: str,
+    trajectory: Trajectory,
+    ticks: int,
+    chunk: int = 1000,
+    progress: bool = True,
+) -> list[BackendThroughput]:
+    """Both simulator backends with the controller in the loop, in one process.
+
+    The backends take turns in chunks of ``chunk`` ticks (and the bare platforms,
+    which only hold still, likewise), so machine noise falls on both alike.
+    """
+    loops = {name: _TimedLoop(kind, policy_name, trajectory) for name, kind in SIM_BACKENDS.items()}
+    bare = {name: _TimedLoop(kind, None, trajectory) for name, kind in SIM_BACKENDS.items()}
+    bar = tqdm(total=2 * ticks, unit="tick", unit_scale=True, disable=not progress)
+    done = 0
+    while done < ticks:
+        n = min(chunk, ticks - done)
+        for name in SIM_BACKENDS:
+            loops[name].advance(n)
+            bare[name].advance(n)
+            bar.update(n)
+        done += n
+    bar.close()
+    return [
+        BackendThroughput(
+            backend=name,
+            ticks=ticks,
+            platform_mean_us=loops[name].platform_s / ticks * 1e6,
+            control_mean_us=loops[name].control_s / ticks * 1e6,
+            bare_platform_mean_us=bare[name].platform_s / ticks * 1e6,
+        )
+        for name in SIM_BACKENDS
+    ]
+
+
+def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
+    by_name = {r.backend: r for r in results}
+    rows = [
+        f"bench --backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
+        "(means; the backends take turns every 1000 ticks)",
+        f"{'':10s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
+        f"{'bare platform [steps/s]':>25s}",
+    ]
+    for r in results:
+        rows.append(
+            f"{r.backend:10s}{r.platform_mean_us:15.1f}{r.control_mean_us:14.1f}"
+            f"{r.loop_steps_per_s:16.0f}{r.bare_steps_per_s:25.0f}"
+        )
+    pb, mj = by_name["pybullet"], by_name["mujoco"]
+    rows.append(
+        f"speed-up mujoco / pybullet: {mj.loop_steps_per_s / pb.loop_steps_per_s:.1f}x with the "
+        f"controller in the loop, {mj.bare_steps_per_s / pb.bare_steps_per_s:.1f}x platform alone"
+    )
+    return "\n".join(rows)

@@ -25,7 +25,7 @@ from trifinger_hrl.evaluation.plots import plot_tracking
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
-from trifinger_hrl.platform.factory import make_platform
+from trifinger_hrl.platform.factory import SIM_BACKENDS, check_backend, make_platform
 from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, make_randomized_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
@@ -42,22 +42,24 @@ class EpisodeJob:
     n_steps: int = robot.EPISODE_STEPS
     settings: tuple[str, ...] = ()
     dynamics: str = "nominal"
+    backend: str = "pybullet"
 
 
 DYNAMICS = ("nominal", "perturbed")
 
 
-def make_episode_platform(dynamics: str, seed: int | None):
-    """The official simulator, or one with ``PERTURBED_DYNAMICS`` drawn from ``seed``.
+def make_episode_platform(dynamics: str, seed: int | None, backend: str = "pybullet"):
+    """The backend's simulator, or one with ``PERTURBED_DYNAMICS`` drawn from ``seed``.
 
-    The draw depends on the trajectory seed only, so every policy meets the same
-    perturbation on the same trajectory.
+    The draw depends on the trajectory seed only, so every policy (and backend)
+    meets the same perturbation on the same trajectory.
     """
+    check_backend(backend)
     if dynamics == "nominal":
-        return make_platform("sim")
+        return make_platform(SIM_BACKENDS[backend])
     if dynamics == "perturbed":
         rng = np.random.default_rng([seed if seed is not None else 0, 20211])
-        return make_randomized_platform(PERTURBED_DYNAMICS.sample(rng))
+        return make_randomized_platform(PERTURBED_DYNAMICS.sample(rng), backend)
     raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
 
 
@@ -67,7 +69,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     out_dir = Path(job.out_dir)
     log_path = out_dir / f"action_log_{job.index:02d}.p"
     plot_path = out_dir / f"episode_{job.index:02d}.png"
-    platform = make_episode_platform(job.dynamics, job.seed)
+    platform = make_episode_platform(job.dynamics, job.seed, job.backend)
     result = run_episode(
         load_policy(job.policy, job.settings),
         trajectory,
@@ -116,22 +118,34 @@ def evaluate(
     progress: bool = True,
     settings: tuple[str, ...] = (),
     dynamics: str = "nominal",
+    backend: str = "pybullet",
 ) -> EvaluationReport:
     """Run every trajectory, write ``report.json``/``report.md`` and return the report.
 
-    ``dynamics="perturbed"`` skips the replay: the official replay re-simulates with
-    nominal dynamics, so it cannot reproduce a perturbed run.
+    ``dynamics="perturbed"`` and ``backend="mujoco"`` skip the replay: the official
+    replay re-simulates on PyBullet with nominal dynamics, so it cannot reproduce
+    those runs.
     """
     if dynamics not in DYNAMICS:
         raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
-    replay = replay and dynamics == "nominal"
+    check_backend(backend)
+    replay = replay and dynamics == "nominal" and backend == "pybullet"
     load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     workers = max(1, min(workers or os.cpu_count() or 1, len(trajectories)))
     jobs = [
         EpisodeJob(
-            i, seed, traj.to_json(), policy, str(out_dir), replay, n_steps, settings, dynamics
+            i,
+            seed,
+            traj.to_json(),
+            policy,
+            str(out_dir),
+            replay,
+            n_steps,
+            settings,
+            dynamics,
+            backend,
         )
         for i, (seed, traj) in enumerate(trajectories)
     ]
@@ -155,6 +169,7 @@ def evaluate(
     evaluation = EvaluationReport(
         policy=" ".join([name, *settings]),
         dynamics=dynamics,
+        backend=backend,
         workers=workers,
         wall_s=time.perf_counter() - start,
         summary=Summary.of([r.score for r in reports]),

@@ -47,6 +47,7 @@ class Summary:
 class EvaluationReport:
     policy: str
     dynamics: str  # "nominal" or "perturbed" (see platform/randomized.py)
+    backend: str  # "pybullet" (the official simulator) or "mujoco"
     workers: int
     wall_s: float  # the whole evaluation, replays included
     summary: Summary
@@ -67,7 +68,8 @@ class EvaluationReport:
         lines = [
             f"# Evaluation of policy `{self.policy}`",
             "",
-            f"- dynamics: {self.dynamics}; episodes: {s.n}, workers: {self.workers}, "
+            f"- simulator: {self.backend}; dynamics: {self.dynamics}; episodes: {s.n}, "
+            f"workers: {self.workers}, "
             f"wall time: {self.wall_s:.0f} s",
             f"- score: mean **{s.mean:.0f}**, median {s.median:.0f}, std {s.std:.0f}",
             f"- every action log verified by the official replay: {verified}",

@@ -2,7 +2,7 @@
 
 ``step(action)`` hands the 6-number contact action to a ``ContactPlannerPolicy``
 and runs the official 1 kHz episode (``EpisodeLoop``: safety layer, classical
-skills, PyBullet) until the next decision is due: the goal changes, the cube is
+skills, PyBullet or MuJoCo) until the next decision is due: the goal changes, the cube is
 dropped, or the episode ends.
 
 Reward terms (``info["reward_terms"]``, summed into the reward):
@@ -26,6 +26,7 @@ from trifinger_hrl.evaluation.episode import EpisodeLoop
 from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
+from trifinger_hrl.platform.factory import check_backend
 from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, make_randomized_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
@@ -38,6 +39,10 @@ class PlannerEnvConfig:
     n_steps: int = robot.EPISODE_STEPS  # ticks per episode
     drop_penalty: float = 1.0  # reward lost per drop (one second of perfect tracking)
     skill: SkillConfig = field(default_factory=SkillConfig)
+    backend: str = "pybullet"  # or "mujoco" (see platform/mujoco_sim.py)
+
+    def __post_init__(self) -> None:
+        check_backend(self.backend)
 
 
 class HighLevelEnv(gym.Env):
@@ -56,7 +61,7 @@ class HighLevelEnv(gym.Env):
         super().reset(seed=seed)
         trajectory = sample_trajectory(int(self.np_random.integers(2**31)))
         dynamics = (self.config.dynamics or NOMINAL).sample(self.np_random)
-        platform = make_randomized_platform(dynamics)
+        platform = make_randomized_platform(dynamics, self.config.backend, keep_action_log=False)
         self._loop = EpisodeLoop(
             self.policy,
             trajectory,

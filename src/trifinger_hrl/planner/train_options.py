@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from trifinger_hrl.platform.factory import SIM_BACKENDS
 from trifinger_hrl.platform.randomized import TRAINING_RANDOMIZATION
 
 
@@ -22,6 +23,10 @@ class TrainOptions:
 
     out: Path = field(default=Path("runs/sac"), metadata={"help": "output folder"})
     dr: bool = field(default=True, metadata={"help": "domain randomization (TP+CP+DR)"})
+    backend: str = field(
+        default="pybullet",
+        metadata={"help": "simulator of the training episodes: pybullet or mujoco"},
+    )
     steps: int = field(default=500, metadata={"help": "high-level steps (contact decisions)"})
     envs: int = field(default=1, metadata={"help": "parallel environment processes"})
     resume: bool = field(
@@ -56,6 +61,8 @@ class TrainOptions:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
             raise TrainingError("--episode-s must be in [1, 120]")
+        if self.backend not in SIM_BACKENDS:
+            raise TrainingError(f"--backend must be one of {', '.join(SIM_BACKENDS)}")
         self.eval_seed_list()  # validate
 
     def eval_seed_list(self) -> list[int]:
@@ -69,4 +76,6 @@ class TrainOptions:
         from trifinger_hrl.planner.env import PlannerEnvConfig
 
         dynamics = TRAINING_RANDOMIZATION if self.dr else None
-        return PlannerEnvConfig(dynamics=dynamics, n_steps=round(self.episode_s * 1000))
+        return PlannerEnvConfig(
+            dynamics=dynamics, n_steps=round(self.episode_s * 1000), backend=self.backend
+        )

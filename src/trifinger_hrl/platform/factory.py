@@ -6,7 +6,16 @@ import importlib
 
 from trifinger_hrl import robot
 
-PLATFORM_KINDS = ("sim", "real")
+PLATFORM_KINDS = ("sim", "mujoco", "real")
+#: The simulator backends by name (``--backend``) → their ``make_platform`` kind.
+SIM_BACKENDS = {"pybullet": "sim", "mujoco": "mujoco"}
+
+
+def check_backend(backend: str) -> str:
+    """``backend`` if it names a simulator backend, else a ValueError that lists them."""
+    if backend not in SIM_BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; known: {', '.join(SIM_BACKENDS)}")
+    return backend
 
 
 class PlatformUnavailableError(RuntimeError):
@@ -18,14 +27,19 @@ def make_platform(kind: str = "sim"):
 
     Args:
         kind: ``"sim"`` for ``trifinger_simulation.TriFingerPlatform`` (PyBullet,
-            no window) or ``"real"`` for
-            ``robot_fingers.TriFingerPlatformWithObjectFrontend``.
+            no window, the official simulator), ``"mujoco"`` for
+            ``MujocoTriFingerPlatform`` (the same interface on MuJoCo) or ``"real"``
+            for ``robot_fingers.TriFingerPlatformWithObjectFrontend``.
     """
     if kind == "sim":
         from trifinger_hrl.official import TriFingerPlatform, move_cube
 
         start_pose = move_cube.Pose(position=robot.INITIAL_CUBE_POS_WORLD)
         return TriFingerPlatform(visualization=False, initial_object_pose=start_pose)
+    if kind == "mujoco":
+        from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
+
+        return MujocoTriFingerPlatform()
     if kind == "real":
         try:
             robot_fingers = importlib.import_module("robot_fingers")

@@ -1,0 +1,263 @@
+"""The TriFingerPro, the cube and the arena as a MuJoCo model, built at run time.
+
+The robot comes from ``robot_properties_fingers``' URDF and meshes (the files
+``trifinger_simulation`` loads), compiled by MuJoCo's URDF importer; nothing is
+copied into this repository. Fixed joints are fused, so each fingertip frame
+``finger_tip_link_*`` becomes a site on its lower link, at the fixed joint's
+origin. The scene adds what ``trifinger_simulation`` adds to PyBullet:
+
+- the 6.5 cm, 94 g cube (a free box);
+- the table (a plane at z = 0) and the arena wall (its inner profile, read off
+  ``object_containment_sim.stl``, as 24 × 2 flat boxes; MuJoCo would replace the
+  concave mesh by its convex hull).
+
+Friction follows PyBullet's rule for a pair, μ = μ_cube · μ_other: the cube's geom
+has priority 0 and every other geom priority 1 with ``μ_cube · μ_other``, so the
+other geom's coefficient is the pair's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import pathlib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+
+FINGER_ANGLES_DEG = (0, 120, 240)
+JOINT_NAMES = tuple(
+    f"finger_{joint}_{angle}"
+    for angle in FINGER_ANGLES_DEG
+    for joint in ("base_to_upper_joint", "upper_to_middle_joint", "middle_to_lower_joint")
+)
+TIP_MESH = "tip_sim"  # the fingertip's collision mesh (tip_sim.stl)
+# The fingertip is a 1 cm hemisphere around its frame, on a short cylinder that
+# reaches 2.15 cm above it: a touch sensor over this sphere stands in for the
+# push sensor, which PyBullet reads off the tip link's contacts.
+TOUCH_RADIUS_M = 0.0215
+TIP_SITE_NAMES = tuple(f"finger_tip_link_{angle}" for angle in FINGER_ANGLES_DEG)
+
+# The wall's inner profile (radius, height) [m], read off object_containment_sim.stl:
+# upright to 3.7 cm, then leaning outwards by about 31° up to its 17.5 cm top.
+ARENA_WALL_PROFILE_M = ((0.195, 0.0), (0.199, 0.037), (0.281, 0.175))
+ARENA_WALL_THICKNESS_M = 0.01
+ARENA_WALL_SEGMENTS = 24
+
+# The coefficients of trifinger_simulation's PyBullet world, as getDynamicsInfo
+# reports them there (``trifinger-hrl calibrate`` prints them again).
+PYBULLET_TIP_FRICTION = 0.5
+PYBULLET_LINK_FRICTION = 0.5
+PYBULLET_TABLE_FRICTION = 1.0
+# PyBullet computes the cube's inertia from its mesh, not from the URDF [kg·m²].
+PYBULLET_CUBE_INERTIA_KGM2 = 7.89756613626481e-05
+
+
+@dataclass(frozen=True)
+class MujocoPhysics:
+    """What the PyBullet world sets (masses, friction) and what calibration chose.
+
+    ``contact_solref``: MuJoCo's (time constant [s], damping ratio) of the contacts;
+    ``impratio``: how much harder friction is than the normal direction (MuJoCo's
+    soft friction lets a held cube creep down at the default 1);
+    ``*_margin_m``: Bullet's collision margins, which keep bodies apart by a gap:
+    MuJoCo takes the larger margin of a pair and holds that distance;
+    ``hull_vertices``: MuJoCo collides meshes by their convex hulls, here capped in
+    size (a 64-point hull of the 1 cm fingertip is off the sphere by ~0.1 mm);
+    ``joint_damping_Nms_per_rad`` and ``joint_armature_kgm2`` stand in for PyBullet's
+    link velocity damping (see ``trifinger-hrl calibrate``).
+    """
+
+    cube_mass_kg: float = robot.CUBE_MASS_KG
+    cube_inertia_kgm2: float = PYBULLET_CUBE_INERTIA_KGM2  # each principal moment
+    cube_friction: float = 1.0
+    tip_friction: float = PYBULLET_TIP_FRICTION
+    link_friction: float = PYBULLET_LINK_FRICTION
+    table_friction: float = PYBULLET_TABLE_FRICTION
+    joint_damping_Nms_per_rad: float = 0.0
+    joint_armature_kgm2: float = 0.0
+    contact_solref: tuple[float, float] = (0.004, 1.0)
+    impratio: float = 50.0
+    cube_margin_m: float = 0.001  # PyBullet's cube rests 1.0 mm above the table
+    finger_margin_m: float = 0.002  # PyBullet holds the tip centre 12 mm off a face (r 10 mm)
+    hull_vertices: int = 64  # per collision mesh; the full hulls cost 1.7× per step
+    timestep_s: float = robot.CONTROL_DT_S
+
+
+NOMINAL_PHYSICS = MujocoPhysics()
+
+
+@dataclass(frozen=True)
+class ModelIndices:
+    """Addresses in ``MjData`` of what the platform reads and writes."""
+
+    joints: slice  # the 9 finger joints, in qpos and in qvel / qfrc_applied alike
+    cube_qpos: int  # start of the cube's 7 free-joint numbers (x y z, qw qx qy qz)
+    cube_dof: int
+    tip_sites: np.ndarray  # (3,) site ids
+    tip_geoms: np.ndarray  # (3,) geom ids of the fingertip meshes, in finger order
+    touch: slice  # the three touch sensors in sensordata [N]
+    cube_geom: int
+
+
+def _robot_package_dir() -> pathlib.Path:
+    import robot_properties_fingers
+
+    return pathlib.Path(robot_properties_fingers.__file__).parent
+
+
+def _urdf_for_mujoco(urdf_path: pathlib.Path, mesh_dir: pathlib.Path) -> tuple[str, dict]:
+    """The URDF with MuJoCo's compiler element, and each fingertip's offset on its lower link."""
+    root = ET.parse(urdf_path).getroot()
+    for mesh in root.iter("mesh"):
+        mesh.set("filename", pathlib.Path(mesh.get("filename")).name)
+    tip_offsets = {}
+    for joint in root.iter("joint"):
+        child = joint.find("child").get("link")
+        if child in TIP_SITE_NAMES:
+            xyz = joint.find("origin").get("xyz", "0 0 0")
+            tip_offsets[child] = (joint.find("parent").get("link"), [float(v) for v in xyz.split()])
+    mujoco_element = ET.SubElement(root, "mujoco")
+    ET.SubElement(
+        mujoco_element,
+        "compiler",
+        meshdir=str(mesh_dir),
+        discardvisual="true",
+        balanceinertia="true",
+        fusestatic="true",
+        strippath="true",
+    )
+    return ET.tostring(root, encoding="unicode"), tip_offsets
+
+
+def _quat_product(a, b) -> list[float]:
+    """Hamilton product of two (w, x, y, z) quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return [
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ]
+
+
+def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
+    """Compile the scene; returns ``(mujoco.MjModel, ModelIndices)``."""
+    import mujoco
+
+    package = _robot_package_dir()
+    urdf, tip_offsets = _urdf_for_mujoco(
+        package / "urdf" / "pro" / "trifingerpro.urdf", package / "meshes" / "pro"
+    )
+    spec = mujoco.MjSpec.from_string(urdf)
+    for mesh in spec.meshes:
+        mesh.maxhullvert = physics.hull_vertices
+    spec.option.timestep = physics.timestep_s
+    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = physics.impratio
+
+    for site_name, (parent, offset) in tip_offsets.items():
+        spec.body(parent).add_site(name=site_name, pos=offset, size=[TOUCH_RADIUS_M, 0, 0])
+        spec.add_sensor(
+            name=f"touch_{site_name}",
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=site_name,
+        )
+
+    def other_friction(mu: float) -> list[float]:
+        return [physics.cube_friction * mu, 0.0, 0.0]
+
+    for geom in spec.geoms:
+        is_tip = geom.meshname == TIP_MESH
+        geom.friction = other_friction(physics.tip_friction if is_tip else physics.link_friction)
+        geom.priority = 1
+        geom.solref = list(physics.contact_solref)
+        geom.condim = 3
+        geom.margin = physics.finger_margin_m
+    for name in JOINT_NAMES:
+        joint = spec.joint(name)
+        joint.damping = physics.joint_damping_Nms_per_rad
+        joint.armature = physics.joint_armature_kgm2
+
+    world = spec.worldbody
+    world.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.5, 0.5, 0.01],
+        friction=other_friction(physics.table_friction),
+        priority=1,
+        solref=list(physics.contact_solref),
+    )
+    for k in range(ARENA_WALL_SEGMENTS):
+        angle = 2 * math.pi * k / ARENA_WALL_SEGMENTS
+        for (r0, z0), (r1, z1) in itertools.pairwise(ARENA_WALL_PROFILE_M):
+            tilt = math.atan2(r1 - r0, z1 - z0)  # about the tangent, top leaning outwards
+            center_r = (r0 + r1) / 2 + ARENA_WALL_THICKNESS_M / 2 * math.cos(tilt)
+            spin = (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
+            lean = (math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0)
+            world.add_geom(
+                name=f"wall_{k}_{z0:.3f}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[
+                    ARENA_WALL_THICKNESS_M / 2,
+                    max(r0, r1) * math.tan(math.pi / ARENA_WALL_SEGMENTS) * 1.05,
+                    math.hypot(r1 - r0, z1 - z0) / 2,
+                ],
+                pos=[center_r * math.cos(angle), center_r * math.sin(angle), (z0 + z1) / 2],
+                quat=_quat_product(spin, lean),
+                friction=other_friction(physics.table_friction),
+                priority=1,
+                solref=list(physics.contact_solref),
+            )
+    half = robot.CUBE_WIDTH_M / 2
+    cube = world.add_body(
+        name="cube",
+        pos=list(robot.INITIAL_CUBE_POS_WORLD),
+        mass=physics.cube_mass_kg,
+        ipos=[0.0, 0.0, 0.0],
+        inertia=[physics.cube_inertia_kgm2] * 3,
+        explicitinertial=True,
+    )
+    cube.add_freejoint(name="cube")
+    cube.add_geom(
+        name="cube",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half, half, half],
+        margin=physics.cube_margin_m,
+        friction=[physics.cube_friction, 0.0, 0.0],
+        priority=0,
+        solref=list(physics.contact_solref),
+    )
+
+    model = spec.compile()
+    tip_mesh = model.mesh(TIP_MESH).id
+    tip_geoms = [
+        g
+        for angle in FINGER_ANGLES_DEG
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == model.body(f"finger_lower_link_{angle}").id
+        and model.geom_dataid[g] == tip_mesh
+    ]
+    joint_ids = [model.joint(name).id for name in JOINT_NAMES]
+    qpos_adr = [int(model.jnt_qposadr[j]) for j in joint_ids]
+    dof_adr = [int(model.jnt_dofadr[j]) for j in joint_ids]
+    if qpos_adr != list(range(robot.N_JOINTS)) or dof_adr != qpos_adr:
+        raise RuntimeError(f"unexpected joint layout in the compiled model: {qpos_adr}, {dof_adr}")
+    touch = [int(model.sensor(f"touch_{name}").adr[0]) for name in TIP_SITE_NAMES]
+    cube_joint = model.joint("cube").id
+    indices = ModelIndices(
+        joints=slice(0, robot.N_JOINTS),
+        cube_qpos=int(model.jnt_qposadr[cube_joint]),
+        cube_dof=int(model.jnt_dofadr[cube_joint]),
+        tip_sites=np.array([model.site(name).id for name in TIP_SITE_NAMES]),
+        tip_geoms=np.array(tip_geoms),
+        touch=slice(touch[0], touch[0] + len(touch)),
+        cube_geom=model.geom("cube").id,
+    )
+    return model, indices
