@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench train ablation lint clean
+.PHONY: venv demo test eval bench calibrate train ablation lint clean
 
 venv: $(STAMP)
 
@@ -27,6 +27,11 @@ eval: venv
 
 bench: venv
 	$(BIN)/trifinger-hrl bench
+	$(BIN)/trifinger-hrl bench --backends
+
+# MuJoCo against PyBullet on the same commands (table and plot in calibration/).
+calibrate: venv
+	$(BIN)/trifinger-hrl calibrate --out calibration
 
 # The two shipped planners (run side by side, one core each; see README "Results").
 train: venv
@@ -42,4 +47,4 @@ lint: venv
 	$(BIN)/ruff format --check src tests evaluate_policy.py
 
 clean:
-	rm -rf $(VENV) demo eval bench ablation .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo eval bench calibration ablation .pytest_cache .ruff_cache

@@ -89,6 +89,18 @@ def test_evaluate_smoke(tmp_path):
     assert "mean" in (out / "report.md").read_text()
 
 
+def test_evaluate_on_mujoco_skips_the_replay(tmp_path):
+    out = tmp_path / "eval"
+    proc = cli("evaluate", "--backend", "mujoco", "--n", "1", "--steps", "1500", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["backend"] == "mujoco" and report["all_replays_verified"] is None
+    assert report["episodes"][0]["steps"] == 1500
+    assert "simulator: mujoco" in (out / "report.md").read_text()
+    proc = cli("evaluate", "--backend", "gazebo", "--out", str(tmp_path / "none"))
+    assert proc.returncode == 2 and "invalid choice: 'gazebo'" in proc.stderr
+
+
 def test_evaluate_rejects_bad_input(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(BAD)
@@ -127,6 +139,28 @@ def test_bench_prints_both_timings():
     ratio = float(proc.stdout.strip().splitlines()[-1].split()[-1])
     assert ratio > 0
     assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")
+
+
+def test_bench_backends_prints_both_simulators():
+    proc = cli("bench", "--backends", "--ticks", "300", "--policy", "heuristic")
+    assert proc.returncode == 0, proc.stderr
+    rows = {line.split()[0]: line.split() for line in proc.stdout.splitlines() if line}
+    for backend in ("pybullet", "mujoco"):
+        assert all(float(value) > 0 for value in rows[backend][1:])
+    assert "speed-up mujoco / pybullet" in proc.stdout
+
+
+@pytest.mark.slow
+def test_calibrate_writes_its_table_and_plot(tmp_path):
+    proc = cli("calibrate", "--steps", "20001", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    table = (tmp_path / "calibration.md").read_text()
+    assert "cube rest height" in table and "MuJoCo settings" in table
+    rows = json.loads((tmp_path / "calibration.json").read_text())
+    rest = next(r for r in rows if r["quantity"].startswith("cube rest height"))
+    assert abs(rest["pybullet"] - rest["mujoco"]) < 0.1
+    assert (tmp_path / "calibration.png").stat().st_size > 10_000
+    assert_bad_input(cli("calibrate", "--steps", "100", "--out", str(tmp_path)), "--steps")
 
 
 def test_figures_are_written(tmp_path):

@@ -35,7 +35,7 @@ def test_real_platform_uses_robot_fingers_frontend(monkeypatch):
 
 
 def test_unknown_platform_lists_known_kinds():
-    with pytest.raises(ValueError, match="known kinds: sim, real"):
+    with pytest.raises(ValueError, match="known kinds: sim, mujoco, real"):
         make_platform("gazebo")
 
 

@@ -107,6 +107,18 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
     assert checkpoint_steps(out) >= 1 and "Traceback" not in stderr
 
 
+def test_train_on_mujoco_saves_a_loadable_model(tmp_path, trajectory):
+    out = tmp_path / "run"
+    proc = train(out, "--steps", "3", "--backend", "mujoco")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "options.json").read_text())["backend"] == "mujoco"
+    policy = load_policy(f"sac:{out / 'best_model.zip'}")
+    result = run_episode(
+        policy, trajectory, make_platform("mujoco"), 500, safety_config=SIMULATION_SAFETY
+    )
+    assert result.steps == 500
+
+
 def test_train_rejects_bad_input(tmp_path):
     proc = train(tmp_path / "none", "--resume")
     assert proc.returncode == 2 and "no complete checkpoint" in proc.stderr
@@ -114,6 +126,8 @@ def test_train_rejects_bad_input(tmp_path):
     proc = train(tmp_path / "x", "--gamma", "1.5")
     assert proc.returncode == 2 and "--gamma" in proc.stderr
     assert not (tmp_path / "x").exists()
+    proc = train(tmp_path / "y", "--backend", "gazebo")
+    assert proc.returncode == 2 and "--backend must be one of pybullet, mujoco" in proc.stderr
 
 
 def test_corrupt_model_is_a_clear_error(tmp_path):

@@ -1,4 +1,5 @@
-"""``trifinger-hrl``: demo, evaluate, ablation, train, replay, run, plot-log, bench, figures.
+"""``trifinger-hrl``: demo, evaluate, ablation, train, replay, run, plot-log, bench, calibrate,
+figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -247,6 +248,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.calibration import calibrate, write_calibration
+
+    if not 20_000 < args.steps <= robot.EPISODE_STEPS:
+        raise CliInputError(f"--steps must be in (20000, {robot.EPISODE_STEPS}], got {args.steps}")
+    calibration = calibrate(carry_ticks=args.steps)
+    print(calibration.markdown())
+    for path in write_calibration(calibration, args.out):
+        print(f"wrote {path}")
+    return 0
+
+
 def cmd_figures(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.figures import plot_contacts, plot_quintic
 
@@ -377,6 +390,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="steps per second of PyBullet and MuJoCo, controller in the loop, in one run",
     )
     bench.set_defaults(func=cmd_bench)
+
+    cal = sub.add_parser("calibrate", help="MuJoCo against PyBullet on the same commands")
+    cal.add_argument("--out", default="calibration", help="output folder (default calibration/)")
+    cal.add_argument(
+        "--steps", type=int, default=40_000, help="ticks of the grasp-and-carry run (default 40000)"
+    )
+    cal.set_defaults(func=cmd_calibrate)
 
     tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")
     _add_dataclass_options(tr, TrainOptions)

@@ -1,0 +1,174 @@
+"""The MuJoCo backend keeps the simulator platform's contract and matches its physics."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from trifinger_hrl import robot
+from trifinger_hrl.evaluation import calibration
+from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.official import TriFingerPlatform, move_cube
+from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.platform import make_platform
+from trifinger_hrl.platform.mujoco_model import MujocoPhysics
+from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
+from trifinger_hrl.platform.randomized import NOMINAL, DynamicsSample, make_randomized_platform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+
+BACKENDS = ("sim", "mujoco")  # make_platform kinds: PyBullet, MuJoCo
+
+
+def dropped_cube_platform(kind: str):
+    """A platform whose cube starts 10 cm up, so that its pose changes every step."""
+    pose = move_cube.Pose(position=[0.0, 0.0, 0.1])
+    if kind == "sim":
+        return TriFingerPlatform(visualization=False, initial_object_pose=pose)
+    return MujocoTriFingerPlatform(initial_object_pose=pose)
+
+
+@pytest.mark.parametrize("kind", BACKENDS)
+def test_time_indices_and_robot_observations(kind):
+    platform = make_platform(kind)
+    with pytest.raises(ValueError):
+        platform.get_current_timeindex()
+    action = platform.Action(position=robot.JOINT_POS_DEFAULT_RAD + 0.2)
+    assert np.all(platform.Action().torque == 0) and np.all(np.isnan(platform.Action().position))
+    t = platform.append_desired_action(action)
+    assert t == 0 and platform.get_current_timeindex() == 0
+    after = platform.get_robot_observation(t + 1)  # the state once action t has acted
+    with pytest.raises(ValueError):
+        platform.get_robot_observation(t + 2)
+    t = platform.append_desired_action(action)
+    assert t == 1
+    np.testing.assert_array_equal(platform.get_robot_observation(t).position, after.position)
+    assert platform.get_timestamp_ms(t) == pytest.approx(1.0)
+    applied = platform.get_applied_action(t)
+    assert np.all(np.abs(applied.torque) <= 0.396 + 1e-12)  # the step asks for ~3 N·m
+
+
+@pytest.mark.parametrize("kind", BACKENDS)
+def test_camera_pose_is_ten_hertz_and_ninety_steps_late(kind):
+    platform = dropped_cube_platform(kind)
+    hold = platform.Action(position=calibration.FINGERS_UP_RAD)
+    true_z, camera_z, stamps = [], [], []
+    for _ in range(400):
+        true_z.append(calibration._true_cube_pose(platform)[0][2])
+        t = platform.append_desired_action(hold)
+        camera = platform.get_camera_observation(t)
+        camera_z.append(camera.object_pose.position[2])
+        stamps.append(camera.cameras[0].timestamp)
+    camera_z, stamps = np.array(camera_z), np.array(stamps, dtype=float)
+    # Frames are taken at t = 0, 100, 200, … and published 90 steps later; the first
+    # one (t = 0) shows the initial pose with the initial timestamp 0.
+    changes = np.flatnonzero(np.diff(stamps)) + 1
+    np.testing.assert_array_equal(changes, [190, 290, 390])
+    for t in changes:
+        frame_t = t - 90
+        assert stamps[t] == pytest.approx(frame_t / 1000)
+        assert camera_z[t] == pytest.approx(true_z[frame_t], abs=1e-9)
+        assert camera_z[t - 1] == pytest.approx(true_z[frame_t - 100], abs=1e-9)
+    assert true_z[150] < 0.09  # the cube did fall meanwhile
+
+
+def test_the_backends_agree_on_the_camera_schedule():
+    schedules = []
+    for kind in BACKENDS:
+        platform = dropped_cube_platform(kind)
+        hold = platform.Action(position=calibration.FINGERS_UP_RAD)
+        stamps = []
+        for _ in range(300):
+            t = platform.append_desired_action(hold)
+            stamps.append(platform.get_camera_observation(t).cameras[0].timestamp)
+        schedules.append(stamps)
+    assert schedules[0] == schedules[1]
+
+
+def test_mujoco_episodes_are_deterministic(trajectory):
+    results = [
+        run_episode(
+            load_policy("heuristic"),
+            trajectory,
+            make_platform("mujoco"),
+            3000,
+            safety_config=SIMULATION_SAFETY,
+        )
+        for _ in range(2)
+    ]
+    assert results[0].score == results[1].score
+    np.testing.assert_array_equal(
+        results[0].trace.cube_pos_world_m, results[1].trace.cube_pos_world_m
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", BACKENDS)
+def test_the_heuristic_grasps_and_lifts_on_both_backends(kind, trajectory):
+    result = run_episode(
+        load_policy("heuristic"),
+        trajectory,
+        make_platform(kind),
+        6000,
+        safety_config=SIMULATION_SAFETY,
+    )
+    cube_z_m = result.trace.cube_pos_world_m[:, 2]
+    goal_z_m = result.trace.goal_world_m[5000, 2]
+    assert cube_z_m[5000:].min() > goal_z_m - 0.005  # lifted by 5 s and held
+    assert result.commands_over_limits == 0 and result.drops == 0
+
+
+def test_mujoco_action_log_has_the_official_layout(tmp_path, trajectory):
+    platform = make_platform("mujoco")
+    run_episode(
+        load_policy("heuristic"), trajectory, platform, 200, safety_config=SIMULATION_SAFETY
+    )
+    path = tmp_path / "log.p"
+    platform.store_action_log(str(path))
+    log = pickle.loads(path.read_bytes())
+    assert [entry["t"] for entry in log["actions"]] == list(range(200))
+    assert log["actions"][0]["robot_observation"].position.shape == (9,)
+    assert log["final_object_pose"]["t"] == 199
+    quiet = MujocoTriFingerPlatform(keep_action_log=False)
+    with pytest.raises(RuntimeError, match="keep_action_log"):
+        quiet.store_action_log(str(tmp_path / "none.p"))
+
+
+def test_calibration_holds_at_rest():
+    """Gravity sag, PD response, rest height and table friction match PyBullet."""
+    sag = {kind: calibration.gravity_sag_mrad(kind) for kind in BACKENDS}
+    np.testing.assert_allclose(sag["mujoco"], sag["sim"], atol=0.1)
+    steps = {kind: calibration.pd_step(kind) for kind in BACKENDS}
+    assert np.sqrt(((steps["mujoco"] - steps["sim"]) ** 2).mean()) < 0.003  # rad
+    rest = {kind: calibration.cube_rest_height_mm(kind) for kind in BACKENDS}
+    assert rest["mujoco"] == pytest.approx(rest["sim"], abs=0.1)
+    slip = {kind: calibration.table_slip_force_N(kind) for kind in BACKENDS}
+    assert slip["mujoco"] == pytest.approx(slip["sim"], rel=0.05)
+
+
+def test_randomized_mujoco_platform_has_the_drawn_physics():
+    sample = DynamicsSample(
+        cube_mass_kg=0.11,
+        cube_friction=0.7,
+        tip_friction=0.4,
+        joint_damping_Nms_per_rad=0.01,
+        latency_steps=2,
+        camera_delay_steps=100,
+        position_noise_m=0.0,
+    )
+    platform = make_randomized_platform(sample, "mujoco", keep_action_log=False)
+    model = platform._platform.model
+    cube = model.body("cube").id
+    assert model.body_mass[cube] == pytest.approx(0.11)
+    tip_geom = platform._platform._idx.tip_geoms[0]
+    assert model.geom_friction[tip_geom, 0] == pytest.approx(0.7 * 0.4)  # the pair's μ
+    assert model.dof_damping[0] == pytest.approx(0.01)
+    assert platform._platform._camera_delay_steps == 100
+    with pytest.raises(ValueError, match="known: pybullet, mujoco"):
+        make_randomized_platform(NOMINAL.sample(np.random.default_rng(0)), "gazebo")
+
+
+def test_physics_defaults_are_pybullets_coefficients():
+    physics = MujocoPhysics()
+    assert physics.cube_friction * physics.tip_friction == pytest.approx(0.5)
+    assert physics.cube_friction * physics.table_friction == pytest.approx(1.0)
+    assert physics.cube_mass_kg == robot.CUBE_MASS_KG
