@@ -172,3 +172,13 @@ def test_physics_defaults_are_pybullets_coefficients():
     assert physics.cube_friction * physics.tip_friction == pytest.approx(0.5)
     assert physics.cube_friction * physics.table_friction == pytest.approx(1.0)
     assert physics.cube_mass_kg == robot.CUBE_MASS_KG
+
+
+def test_pd_gains_and_torque_safety_are_simfingers():
+    from trifinger_hrl.platform import mujoco_sim
+
+    finger = make_platform("sim").simfinger
+    np.testing.assert_array_equal(mujoco_sim.PD_KP, finger.position_gains)
+    np.testing.assert_array_equal(mujoco_sim.PD_KD, finger.velocity_gains)
+    np.testing.assert_array_equal(mujoco_sim.SAFETY_KD, finger.safety_kd)
+    assert mujoco_sim.MAX_MOTOR_TORQUE_NM == finger.max_motor_torque

@@ -38,7 +38,7 @@ class Row:
 
     quantity: str
     unit: str
-    pybullet: float
+    pybullet: float  # NaN where the figure compares the backends (MuJoCo's column)
     mujoco: float
 
 
@@ -171,6 +171,10 @@ def grasp_and_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
     )
 
 
+def _cell(value: float) -> str:
+    return "–" if np.isnan(value) else f"{value:.3g}"
+
+
 @dataclass(frozen=True)
 class Calibration:
     rows: list[Row]
@@ -183,7 +187,7 @@ class Calibration:
             "|---|---|---:|---:|",
         ]
         for r in self.rows:
-            lines.append(f"| {r.quantity} | {r.unit} | {r.pybullet:.3g} | {r.mujoco:.3g} |")
+            lines.append(f"| {r.quantity} | {r.unit} | {_cell(r.pybullet)} | {_cell(r.mujoco)} |")
         return "\n".join(lines) + "\n"
 
 
@@ -212,7 +216,7 @@ def calibrate(carry_ticks: int = 40_000, progress: bool = True) -> Calibration:
     rows += [
         Row("PD step 0.3 rad: rise time 10→90 % (middle joint)", "ms", pb["rise"], mj["rise"]),
         Row("PD step 0.3 rad: overshoot (middle joint)", "%", pb["overshoot"], mj["overshoot"]),
-        Row("PD step: RMS gap between the backends, 9 joints, 1 s", "mrad", 0.0, step_gap_mrad),
+        Row("PD step: RMS gap to PyBullet, 9 joints, 1 s", "mrad", float("nan"), step_gap_mrad),
         Row("cube rest height (centre)", "mm", pb["rest"], mj["rest"]),
         Row("table friction: force that slides the cube 2 mm", "N", pb["slip"], mj["slip"]),
     ]
@@ -273,7 +277,11 @@ def settings_markdown() -> str:
             f"elliptic, impratio {p.impratio:g}",
             "chosen: holds a grasp as PyBullet does",
         ),
-        ("contact solref", f"{p.contact_solref}", "chosen: closest 40 s carry score"),
+        (
+            "contact solref",
+            f"{p.contact_solref}",
+            "chosen: 40 s carry (seed 0) closest to PyBullet",
+        ),
         (
             "contact margin: cube / fingers",
             f"{p.cube_margin_m * 1e3:g} / {p.finger_margin_m * 1e3:g} mm",
@@ -313,7 +321,11 @@ def write_calibration(calibration: Calibration, out_dir: str | Path) -> list[Pat
         + settings_markdown()
     )
     js = out / "calibration.json"
-    js.write_text(json.dumps([asdict(r) for r in calibration.rows], indent=2) + "\n")
+    rows = [
+        {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in asdict(r).items()}
+        for r in calibration.rows
+    ]
+    js.write_text(json.dumps(rows, indent=2, allow_nan=False) + "\n")
     fig, (ax_step, ax_carry) = plt.subplots(1, 2, figsize=(11, 4))
     styles = {"pybullet": dict(color="C0"), "mujoco": dict(color="C1", linestyle="--")}
     for name, response in calibration.step_response_rad.items():

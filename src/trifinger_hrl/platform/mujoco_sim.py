@@ -21,6 +21,7 @@ platform (the official replay re-simulates on PyBullet, so it cannot score it).
 from __future__ import annotations
 
 import pickle
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,6 +49,19 @@ def _with_defaults(gains: np.ndarray, defaults: np.ndarray) -> np.ndarray:
     if nan.all():
         return defaults
     return np.where(nan, defaults, gains)
+
+
+@dataclass(frozen=True)
+class _ActionArrays:
+    """An action's four arrays; made into an official ``Action`` only when asked for."""
+
+    torque: np.ndarray
+    position: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+
+    def to_action(self, action_class):
+        return action_class(self.torque.copy(), self.position.copy(), self.kp, self.kd)
 
 
 class MujocoTriFingerPlatform:
@@ -120,14 +134,14 @@ class MujocoTriFingerPlatform:
     def append_desired_action(self, action) -> int:
         """Apply ``action`` for one step (PD and torque safety as ``SimFinger``); returns ``t``."""
         camera_triggered = self._camera_update()
-        desired = self._action_class(
+        desired = _ActionArrays(
             np.array(action.torque, dtype=float),
             np.array(action.position, dtype=float),
             np.array(action.position_kp, dtype=float),
             np.array(action.position_kd, dtype=float),
         )
         self._desired_action = desired
-        self._applied_action = self._applied(action)
+        self._applied_action = self._apply(desired)
         self._observation_t = self._current_robot_observation()
         self._mujoco.mj_step(self.model, self.data)
         self._t += 1
@@ -163,11 +177,11 @@ class MujocoTriFingerPlatform:
 
     def get_desired_action(self, t: int):
         self._check_current(t)
-        return self._desired_action
+        return self._desired_action.to_action(self._action_class)
 
     def get_applied_action(self, t: int):
         self._check_current(t)
-        return self._applied_action
+        return self._applied_action.to_action(self._action_class)
 
     def store_action_log(self, filename: str) -> None:
         """Write the action log in ``TriFingerPlatform``'s pickle layout.
@@ -181,7 +195,12 @@ class MujocoTriFingerPlatform:
             "initial_robot_position": self._initial_robot_position,
             "initial_object_pose": self._initial_object_pose,
             "actions": [
-                {"t": t_i, "action": a, "robot_observation": o, "object_pose": p}
+                {
+                    "t": t_i,
+                    "action": a.to_action(self._action_class),
+                    "robot_observation": o,
+                    "object_pose": p,
+                }
                 for t_i, a, o, p in self._log_entries
             ],
             "final_object_pose": {"t": t, "pose": self.get_camera_observation(t).object_pose},
@@ -222,15 +241,15 @@ class MujocoTriFingerPlatform:
         if t != self._t:
             raise ValueError(f"Given time index {t} does not match with current index {self._t}")
 
-    def _applied(self, action):
-        """The applied action: default gains for NaN gains, PD torque, ``SimFinger``'s safety."""
+    def _apply(self, action: _ActionArrays) -> _ActionArrays:
+        """Set the joint torques of ``action`` (PD, then ``SimFinger``'s torque safety)."""
         joints = self._idx.joints
         q = self.data.qpos[joints]
         qd = self.data.qvel[joints]
-        kp = _with_defaults(action.position_kp, PD_KP)
-        kd = _with_defaults(action.position_kd, PD_KD)
-        torque = np.array(action.torque, dtype=float)
-        target = np.asarray(action.position, dtype=float)
+        kp = _with_defaults(action.kp, PD_KP)
+        kd = _with_defaults(action.kd, PD_KD)
+        torque = action.torque.copy()
+        target = action.position
         target_nan = np.isnan(target)
         if not target_nan.all():
             pd = kp * (target - q) - kd * qd
@@ -242,7 +261,7 @@ class MujocoTriFingerPlatform:
         _clip_in_place(torque, MAX_MOTOR_TORQUE_NM)
         self.data.qfrc_applied[joints] = torque
         self._applied_torque = torque
-        return self._action_class(torque, target.copy(), kp, kd)
+        return _ActionArrays(torque, target, kp, kd)
 
     def _current_robot_observation(self):
         observation = self._official.observation.Observation()
