@@ -193,7 +193,7 @@ def test_run_rejects_bad_input(tmp_path):
     )
     assert_bad_input(proc, "folder for the log does not exist")
     assert_bad_input(
-        run(runner, "[[0, [0, 0, 0.05]]]", "--action-log", "a.p"), "only for --backend sim"
+        run(runner, "[[0, [0, 0, 0.05]]]", "--action-log", "a.p"), "only for the simulators"
     )
     assert_bad_input(run(runner, "[[0, [0, 0, 0.05]]]", "--log", str(log)), "robot_fingers")
     assert not log.exists()

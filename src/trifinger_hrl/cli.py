@@ -195,8 +195,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     log_path = Path(args.log)
     if not log_path.parent.is_dir():
         raise CliInputError(f"folder for the log does not exist: {log_path.parent}")
-    if args.action_log and args.backend != "sim":
-        raise CliInputError("--action-log is only for --backend sim (the robot logs by itself)")
+    simulated = args.backend != "real"
+    if args.action_log and not simulated:
+        raise CliInputError("--action-log is only for the simulators (the robot logs by itself)")
     platform = make_platform(args.backend)
     logger = TickLogger(args.steps)
     print(f"run: backend '{args.backend}', policy '{args.policy}', {args.steps} ticks")
@@ -207,8 +208,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         n_steps=args.steps,
         on_tick=logger,
         progress=True,
-        safety_config=SIMULATION_SAFETY if args.backend == "sim" else SafetyConfig(),
-        score=args.backend == "sim",
+        safety_config=SIMULATION_SAFETY if simulated else SafetyConfig(),
+        score=simulated,
     )
     print(f"log: {logger.save(log_path)}")
     if args.action_log:
@@ -218,7 +219,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"safety interventions: {result.interventions.summary()}")
     print(f"drops: {result.drops}")
     print(f"final distance to the last goal: {final_error * 1000:.1f} mm")
-    if args.backend == "sim":
+    if simulated:
         print(f"score: {result.score:.1f}")
     return 0
 
@@ -368,7 +369,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="one episode on the real robot (or --backend sim)")
     run.add_argument("trajectory", nargs="?", help="JSON string or file (default: ./goal.json)")
-    run.add_argument("--backend", choices=PLATFORM_KINDS, default="real", help="default: real")
+    run.add_argument(
+        "--backend",
+        choices=PLATFORM_KINDS,
+        default="real",
+        help="real (default), sim (PyBullet) or mujoco",
+    )
     run.add_argument("--policy", default="default", help=f"one of: {policies}")
     run.add_argument("--log", default="run_log.npz", help="tick log (default run_log.npz)")
     run.add_argument("--action-log", help="sim only: also store the platform's action log")
