@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate train ablation lint clean
+.PHONY: venv demo test eval bench calibrate train train-mujoco ablation lint clean
 
 venv: $(STAMP)
 
@@ -38,6 +38,10 @@ train: venv
 	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --seed 1 & \
 	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --seed 1; \
 	wait
+
+# The shipped sac-mujoco planner: TP+CP+DR on the MuJoCo backend (18 min here).
+train-mujoco: venv
+	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr_mujoco --backend mujoco --dr --seed 1
 
 ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation

@@ -106,10 +106,11 @@ def test_planner_policy_rejects_non_finite_actions():
         policy.set_action(np.full(ACTION_DIM, np.nan))
 
 
-def test_shipped_sac_policy_acts_in_an_episode(trajectory):
-    policy = load_policy("sac")
+@pytest.mark.parametrize("name, kind", [("sac", "sim"), ("sac-mujoco", "mujoco")])
+def test_shipped_sac_policy_acts_in_an_episode(trajectory, name, kind):
+    policy = load_policy(name)
     result = run_episode(
-        policy, trajectory, make_platform("sim"), 4000, safety_config=SIMULATION_SAFETY
+        policy, trajectory, make_platform(kind), 4000, safety_config=SIMULATION_SAFETY
     )
     assert result.commands_over_limits == 0
     assert policy.status in ("grasp", "carry")

@@ -35,7 +35,11 @@ from trifinger_hrl.skills.grasp_and_carry import CubeView, Phase, SkillConfig
 
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
-SHIPPED_MODELS = {"sac": "sac_tp_cp_dr.zip", "sac-nodr": "sac_tp_cp.zip"}
+SHIPPED_MODELS = {
+    "sac": "sac_tp_cp_dr.zip",
+    "sac-nodr": "sac_tp_cp.zip",
+    "sac-mujoco": "sac_tp_cp_dr_mujoco.zip",  # TP+CP+DR trained on the MuJoCo backend
+}
 LEARNED_ACTION_SCALE = 0.5  # planner action → contact-space action
 
 

@@ -87,6 +87,7 @@ _FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
     "heuristic-force": _heuristic("force"),
     "sac": _learned("sac"),  # TP+CP+DR, shipped in trifinger_hrl/models
     "sac-nodr": _learned("sac-nodr"),  # TP+CP (no randomization), shipped too
+    "sac-mujoco": _learned("sac-mujoco"),  # TP+CP+DR trained on MuJoCo, shipped too
 }
 _ALIASES: dict[str, str] = {
     "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
