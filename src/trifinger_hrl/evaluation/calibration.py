@@ -134,7 +134,7 @@ class CarryFigures:
     cube_z_mm: np.ndarray  # camera cube height per step, for the plot
 
 
-def grasp_and_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
+def heuristic_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
     from scipy.spatial.transform import Rotation
 
     from trifinger_hrl.control.kinematics import TriFingerKinematics
@@ -206,7 +206,7 @@ def calibrate(carry_ticks: int = 40_000, progress: bool = True) -> Calibration:
         f["rise"], f["overshoot"] = rise_and_overshoot(steps[name])
         f["rest"] = cube_rest_height_mm(kind)
         f["slip"] = table_slip_force_N(kind)
-        carries[name] = grasp_and_carry(kind, carry_ticks)
+        carries[name] = heuristic_carry(kind, carry_ticks)
     pb, mj = figures["pybullet"], figures["mujoco"]
     step_gap_mrad = float(np.sqrt(((steps["mujoco"] - steps["pybullet"]) ** 2).mean()) * 1e3)
     rows = [
