@@ -182,3 +182,20 @@ def test_pd_gains_and_torque_safety_are_simfingers():
     np.testing.assert_array_equal(mujoco_sim.PD_KD, finger.velocity_gains)
     np.testing.assert_array_equal(mujoco_sim.SAFETY_KD, finger.safety_kd)
     assert mujoco_sim.MAX_MOTOR_TORQUE_NM == finger.max_motor_torque
+
+
+def test_fingertip_sites_are_pinocchios_fingertips():
+    import mujoco
+
+    from trifinger_hrl.control.kinematics import TriFingerKinematics
+
+    platform = MujocoTriFingerPlatform(keep_action_log=False)
+    kinematics = TriFingerKinematics()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = rng.uniform(robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD)
+        platform.data.qpos[:9] = q
+        mujoco.mj_kinematics(platform.model, platform.data)
+        np.testing.assert_allclose(
+            platform.tip_positions_world_m(), kinematics.tip_positions(q), atol=1e-6
+        )
