@@ -77,11 +77,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _trajectories_and_replay(args: argparse.Namespace):
-    """The trajectories of ``--trajectories`` or ``--n/--seed``, and whether to replay.
-
-    The official replay re-simulates nominal PyBullet, so it only applies there.
-    """
-    from trifinger_hrl.evaluation.evaluate import seeded_trajectories
+    """The trajectories of ``--trajectories`` or ``--n/--seed``, and whether to replay."""
+    from trifinger_hrl.evaluation.evaluate import replay_applies, seeded_trajectories
 
     _check_steps(args)
     if args.trajectories is not None:
@@ -90,9 +87,8 @@ def _trajectories_and_replay(args: argparse.Namespace):
         if args.n < 1:
             raise CliInputError(f"--n must be at least 1, got {args.n}")
         trajectories = seeded_trajectories(args.n, args.seed)
-    replayable = (
-        getattr(args, "dynamics", "nominal") == "nominal"
-        and getattr(args, "backend", "pybullet") == "pybullet"
+    replayable = replay_applies(
+        getattr(args, "dynamics", "nominal"), getattr(args, "backend", "pybullet")
     )
     replay = replayable and not args.no_replay
     if replay and args.steps != robot.EPISODE_STEPS:

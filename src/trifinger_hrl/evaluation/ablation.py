@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate
+from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary
 from trifinger_hrl.task import Trajectory
 
@@ -84,7 +84,7 @@ def run_ablation(
             training = Summary.of(list(log["paper_reward"][-10:]))
         for dynamics in DYNAMICS:
             folder = out_dir / f"{variant.label}_{dynamics}"
-            replayed = replay and dynamics == "nominal"
+            replayed = replay and replay_applies(dynamics, "pybullet")
             steps = robot.EPISODE_STEPS if n_steps is None else n_steps
             episodes = _finished_run(
                 folder, variant.policy, dynamics, trajectories, steps, replayed

@@ -4,7 +4,8 @@ Every tick is timed twice with ``perf_counter``: the platform step
 (``append_desired_action`` plus reading the observations) and the control tick
 (the safety layer around ``policy.act``, plus ``to_platform_action``). Both run
 in the same process at the same time, so machine noise affects them alike and
-their ratio is meaningful.
+their ratio is meaningful. ``bench_backends`` times PyBullet and MuJoCo the same
+way, their loops taking turns.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.factory import SIM_BACKENDS, make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer
 from trifinger_hrl.task import Trajectory
+
+TURN_TICKS = 1000  # loops timed side by side take turns this often
 
 
 @dataclass(frozen=True)
@@ -64,28 +67,11 @@ class BenchResult:
 def bench_policy(
     policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
 ) -> BenchResult:
-    platform = make_platform("sim")
-    policy = load_policy(policy_name)
-    policy.reset(trajectory)
-    safety = SafetyLayer(SIMULATION_SAFETY)
-    policy_s = np.empty(ticks)
-    sim_s = np.empty(ticks)
-    action = to_platform_action(platform, JointCommand.hold())
-    for k in tqdm(
-        range(ticks), unit="tick", unit_scale=True, disable=not progress, mininterval=1.0
-    ):
-        start = time.perf_counter()
-        t = platform.append_desired_action(action)
-        robot_obs = platform.get_robot_observation(t)
-        camera_obs = platform.get_camera_observation(t)
-        middle = time.perf_counter()
-        now_s = platform.get_timestamp_ms(t) / 1000.0
-        command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
-        action = to_platform_action(platform, command)
-        end = time.perf_counter()
-        sim_s[k] = middle - start
-        policy_s[k] = end - middle
-    return BenchResult(policy_name, ticks, TickTimes.of(policy_s), TickTimes.of(sim_s))
+    loop = _TimedLoop("sim", policy_name, trajectory, ticks)
+    _advance_in_turns([loop], ticks, progress)
+    return BenchResult(
+        policy_name, ticks, TickTimes.of(loop.control_s), TickTimes.of(loop.platform_s)
+    )
 
 
 @dataclass(frozen=True)
@@ -108,22 +94,29 @@ class BackendThroughput:
 
 
 class _TimedLoop:
-    """One backend's episode, advanced in chunks so that two backends can take turns."""
+    """One platform's episode, timed tick by tick, advanced in chunks (so loops can take turns).
 
-    def __init__(self, kind: str, policy_name: str | None, trajectory: Trajectory) -> None:
+    ``platform_s[k]``: ``append_desired_action`` plus reading the observations;
+    ``control_s[k]``: the safety layer around ``policy.act`` plus ``to_platform_action``
+    (nothing without a policy: the platform then holds still).
+    """
+
+    def __init__(
+        self, kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
+    ) -> None:
         self.platform = make_platform(kind)
         self.policy = None if policy_name is None else load_policy(policy_name)
         if self.policy is not None:
             self.policy.reset(trajectory)
         self.safety = SafetyLayer(SIMULATION_SAFETY)
         self.action = to_platform_action(self.platform, JointCommand.hold())
-        self.platform_s = 0.0
-        self.control_s = 0.0
-        self.ticks = 0
+        self.platform_s = np.empty(ticks)
+        self.control_s = np.empty(ticks)
+        self.done = 0
 
     def advance(self, ticks: int) -> None:
         platform, policy, safety = self.platform, self.policy, self.safety
-        for _ in range(ticks):
+        for k in range(self.done, self.done + ticks):
             start = time.perf_counter()
             t = platform.append_desired_action(self.action)
             robot_obs = platform.get_robot_observation(t)
@@ -134,42 +127,45 @@ class _TimedLoop:
                 command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
                 self.action = to_platform_action(platform, command)
             end = time.perf_counter()
-            self.platform_s += middle - start
-            self.control_s += end - middle
-        self.ticks += ticks
+            self.platform_s[k] = middle - start
+            self.control_s[k] = end - middle
+        self.done += ticks
 
 
-def bench_backends(
-    policy_name: str,
-    trajectory: Trajectory,
-    ticks: int,
-    chunk: int = 1000,
-    progress: bool = True,
-) -> list[BackendThroughput]:
-    """Both simulator backends with the controller in the loop, in one process.
-
-    The backends take turns in chunks of ``chunk`` ticks (and the bare platforms,
-    which only hold still, likewise), so machine noise falls on both alike.
-    """
-    loops = {name: _TimedLoop(kind, policy_name, trajectory) for name, kind in SIM_BACKENDS.items()}
-    bare = {name: _TimedLoop(kind, None, trajectory) for name, kind in SIM_BACKENDS.items()}
-    bar = tqdm(total=2 * ticks, unit="tick", unit_scale=True, disable=not progress)
+def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> None:
+    """Run every loop for ``ticks``, taking turns every ``TURN_TICKS``."""
+    bar = tqdm(total=len(loops) * ticks, unit="tick", unit_scale=True, disable=not progress)
     done = 0
     while done < ticks:
-        n = min(chunk, ticks - done)
-        for name in SIM_BACKENDS:
-            loops[name].advance(n)
-            bare[name].advance(n)
+        n = min(TURN_TICKS, ticks - done)
+        for loop in loops:
+            loop.advance(n)
             bar.update(n)
         done += n
     bar.close()
+
+
+def bench_backends(
+    policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
+) -> list[BackendThroughput]:
+    """Both simulator backends with the controller in the loop, in one process.
+
+    The backends take turns every ``TURN_TICKS`` (and the bare platforms, which only
+    hold still, likewise), so machine noise falls on both alike.
+    """
+    loops = {
+        name: _TimedLoop(kind, policy_name, trajectory, ticks)
+        for name, kind in SIM_BACKENDS.items()
+    }
+    bare = {name: _TimedLoop(kind, None, trajectory, ticks) for name, kind in SIM_BACKENDS.items()}
+    _advance_in_turns([*loops.values(), *bare.values()], ticks, progress)
     return [
         BackendThroughput(
             backend=name,
             ticks=ticks,
-            platform_mean_us=loops[name].platform_s / ticks * 1e6,
-            control_mean_us=loops[name].control_s / ticks * 1e6,
-            bare_platform_mean_us=bare[name].platform_s / ticks * 1e6,
+            platform_mean_us=loops[name].platform_s.mean() * 1e6,
+            control_mean_us=loops[name].control_s.mean() * 1e6,
+            bare_platform_mean_us=bare[name].platform_s.mean() * 1e6,
         )
         for name in SIM_BACKENDS
     ]
@@ -179,7 +175,7 @@ def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
     by_name = {r.backend: r for r in results}
     rows = [
         f"bench --backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
-        "(means; the backends take turns every 1000 ticks)",
+        f"(means; the backends take turns every {TURN_TICKS} ticks)",
         f"{'':10s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
         f"{'bare platform [steps/s]':>25s}",
     ]

@@ -57,11 +57,7 @@ def _true_cube_pose(platform) -> tuple[np.ndarray, np.ndarray]:
     if hasattr(platform, "true_object_pose"):
         pose = platform.true_object_pose()
         return pose.position, pose.orientation
-    import pybullet
-
-    position, orientation = pybullet.getBasePositionAndOrientation(
-        platform.cube._object_id, physicsClientId=platform.simfinger._pybullet_client_id
-    )
+    position, orientation = platform.cube.get_state()  # trifinger_simulation's cube
     return np.array(position), np.array(orientation)
 
 

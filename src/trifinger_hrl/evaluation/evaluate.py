@@ -48,6 +48,11 @@ class EpisodeJob:
 DYNAMICS = ("nominal", "perturbed")
 
 
+def replay_applies(dynamics: str, backend: str) -> bool:
+    """The official replay re-simulates nominal PyBullet, so it checks only those runs."""
+    return dynamics == "nominal" and backend == "pybullet"
+
+
 def make_episode_platform(dynamics: str, seed: int | None, backend: str = "pybullet"):
     """The backend's simulator, or one with ``PERTURBED_DYNAMICS`` drawn from ``seed``.
 
@@ -129,7 +134,7 @@ def evaluate(
     if dynamics not in DYNAMICS:
         raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
     check_backend(backend)
-    replay = replay and dynamics == "nominal" and backend == "pybullet"
+    replay = replay and replay_applies(dynamics, backend)
     load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
