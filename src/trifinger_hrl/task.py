@@ -1,7 +1,10 @@
 """The official task: goal trajectories, the active goal, per-step cost and score.
 
 A trajectory is a list of ``(t, [x, y, z])``: from step ``t`` on, the cube should be
-at ``[x, y, z]`` (world frame, metres). Costs and scores delegate to
+at ``[x, y, z]`` (world frame, metres). Python objects are taken as the official
+tools make them (``mct.sample_goal()`` gives ``(int, numpy array)`` pairs): ``t``
+any Python or numpy integer, the position any sequence or numpy array of 3 finite
+numbers (never bools). Costs and scores delegate to
 ``trifinger_simulation.tasks.move_cube_on_trajectory`` so the figures are the
 official ones (imported on first use, so that parsing does not load the
 simulator)::
@@ -14,7 +17,9 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+import numbers
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,22 +78,56 @@ class Trajectory:
         return json.dumps(self.to_official())
 
 
+#: What ``load_trajectory`` takes: a ``Trajectory``, a file path, JSON text, or the
+#: decoded / Python form (a list or tuple of ``(t, position)``, or ``{"goal": [...]}``).
+TrajectorySource = Trajectory | str | os.PathLike | Sequence[object] | Mapping[str, object]
+
+
+def _show(value: object) -> str:
+    """``repr`` on one line (a 2-D numpy array's spans several)."""
+    return " ".join(repr(value).split())
+
+
+def _is_number(value: object) -> bool:
+    """A real number, Python or numpy (``int``, ``np.int64``, ``np.float32``, ...), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
 def _as_number(value: object, step: int, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InvalidTrajectoryError(f"step {step}: {what} is not a number: {value!r}")
+    if not _is_number(value):
+        raise InvalidTrajectoryError(f"step {step}: {what} is not a number: {_show(value)}")
     number = float(value)
     if not math.isfinite(number):
-        raise InvalidTrajectoryError(f"step {step}: {what} is not finite: {value!r}")
+        raise InvalidTrajectoryError(f"step {step}: {what} is not finite: {_show(value)}")
     return number
 
 
+def _as_position(value: object, step: int) -> list[float]:
+    """``[x, y, z]`` from a sequence or 1-D numpy array of 3 finite numbers."""
+    if isinstance(value, np.ndarray):
+        items = list(value) if value.ndim == 1 else None
+    elif isinstance(value, Sequence) and not isinstance(value, (str, bytes)):
+        items = list(value)
+    else:
+        items = None
+    if items is None or len(items) != 3:
+        raise InvalidTrajectoryError(
+            f"step {step}: goal must be 3 numbers [x, y, z], got {_show(value)}"
+        )
+    return [_as_number(v, step, "goal coordinate") for v in items]
+
+
 def parse_trajectory(data: object) -> Trajectory:
-    """Validate decoded JSON (a list of ``[t, [x, y, z]]``, or ``{"goal": [...]}``).
+    """Validate a list or tuple of ``(t, position)``, or ``{"goal": [...]}`` (JSON or Python).
+
+    ``t`` is a whole, non-negative number (Python or numpy; the first is 0, then
+    strictly increasing); ``position`` a sequence or numpy array of 3 finite numbers
+    inside the official goal space. Bools are not numbers.
 
     Raises:
         InvalidTrajectoryError: naming the step index and the reason.
     """
-    if isinstance(data, dict):
+    if isinstance(data, Mapping):
         if "goal" not in data:
             raise InvalidTrajectoryError('trajectory object has no "goal" entry')
         data = data["goal"]
@@ -103,24 +142,20 @@ def parse_trajectory(data: object) -> Trajectory:
     goals: list[list[float]] = []
     for i, entry in enumerate(data):
         if not isinstance(entry, (list, tuple)) or len(entry) != 2:
-            raise InvalidTrajectoryError(f"step {i}: expected [t, [x, y, z]], got {entry!r}")
+            raise InvalidTrajectoryError(f"step {i}: expected [t, [x, y, z]], got {_show(entry)}")
         t_raw, goal_raw = entry
         t = _as_number(t_raw, i, "time")
         if t != int(t) or t < 0:
             raise InvalidTrajectoryError(
-                f"step {i}: time must be a whole step index, got {t_raw!r}"
+                f"step {i}: time must be a whole step index, got {_show(t_raw)}"
             )
         if i == 0 and t != 0:
-            raise InvalidTrajectoryError(f"step 0: first time must be 0, got {t_raw!r}")
+            raise InvalidTrajectoryError(f"step 0: first time must be 0, got {_show(t_raw)}")
         if steps and t <= steps[-1]:
             raise InvalidTrajectoryError(
                 f"step {i}: time {int(t)} is not after the previous time {steps[-1]}"
             )
-        if not isinstance(goal_raw, (list, tuple)) or len(goal_raw) != 3:
-            raise InvalidTrajectoryError(
-                f"step {i}: goal must be 3 numbers [x, y, z], got {goal_raw!r}"
-            )
-        goal = [_as_number(v, i, "goal coordinate") for v in goal_raw]
+        goal = _as_position(goal_raw, i)
         _check_goal_in_workspace(i, goal)
         steps.append(int(t))
         goals.append(goal)
@@ -152,12 +187,21 @@ def parse_trajectory_json(text: str) -> Trajectory:
     return parse_trajectory(data)
 
 
-def load_trajectory(source: str | Path) -> Trajectory:
-    """Load a trajectory from a file (plain list or ``goal.json``) or a JSON string.
+def load_trajectory(source: TrajectorySource) -> Trajectory:
+    """Load a trajectory from a file, JSON text or Python objects (see ``TrajectorySource``).
 
-    An existing file path wins; anything else must be JSON text.
+    Files and text hold a plain list or ``goal.json``'s ``{"goal": [...]}``; Python
+    objects are what the official tools make (``mct.sample_goal()``'s list of
+    ``(t, numpy array)``) or a ``Trajectory``. For a string, an existing file path
+    wins; anything else must be JSON text.
     """
-    text = str(source)
+    if isinstance(source, Trajectory):
+        return source
+    if not isinstance(source, (str, os.PathLike)):
+        return parse_trajectory(source)
+    text = os.fspath(source)
+    if not isinstance(text, str):
+        raise InvalidTrajectoryError(f"trajectory path must be text, got {text!r}")
     path = Path(text)
     if _is_file(path):
         try:
@@ -165,7 +209,7 @@ def load_trajectory(source: str | Path) -> Trajectory:
         except (OSError, UnicodeDecodeError) as err:
             raise InvalidTrajectoryError(f"cannot read trajectory file {path}: {err}") from None
         return parse_trajectory_json(content)
-    if isinstance(source, Path) or text.lstrip()[:1] not in ("[", "{", '"'):
+    if not isinstance(source, str) or text.lstrip()[:1] not in ("[", "{", '"'):
         raise InvalidTrajectoryError(
             f"trajectory is neither JSON text nor an existing file: {text!r}"
         )
@@ -185,7 +229,7 @@ def sample_trajectory(seed: int) -> Trajectory:
     from trifinger_hrl.official import mct
 
     mct.seed(int(seed))
-    return parse_trajectory([(int(t), [float(v) for v in g]) for t, g in mct.sample_goal()])
+    return parse_trajectory(mct.sample_goal())
 
 
 def step_cost(trajectory: OfficialTrajectory, t: int, cube_pos_world: Sequence[float]) -> float:
@@ -242,4 +286,4 @@ def _looks_like_one_trajectory(data: object) -> bool:
         first_time = data[0][0]
     except (TypeError, IndexError, KeyError):
         return False
-    return isinstance(first_time, (int, float))
+    return _is_number(first_time)
