@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate train train-mujoco ablation lint clean
+.PHONY: venv demo test eval bench calibrate train train-mujoco ablation robustness lint clean
 
 venv: $(STAMP)
 
@@ -46,9 +46,14 @@ train-mujoco: venv
 ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
 
+# Score over cube mass × cube friction × tracking noise on MuJoCo (36 cells × 3 episodes);
+# re-running resumes from the episodes already in robustness/cells/.
+robustness: venv
+	$(BIN)/trifinger-hrl robustness --n 3 --out robustness
+
 lint: venv
 	$(BIN)/ruff check src tests evaluate_policy.py
 	$(BIN)/ruff format --check src tests evaluate_policy.py
 
 clean:
-	rm -rf $(VENV) demo eval bench calibration ablation .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo eval bench calibration ablation robustness .pytest_cache .ruff_cache

@@ -131,7 +131,7 @@ def test_ik_reports_unreachable_targets(kin):
 
 
 # -- joint control ---------------------------------------------------------------------------
-def test_task_space_torque_is_jacobian_transpose_law_and_clipped(kin):
+def test_task_space_torque_is_jacobian_transpose_law_unclipped(kin):
     q = robot.JOINT_POS_DEFAULT_RAD
     tips, jac = kin.tips_and_jacobians(q)
     gravity = kin.gravity(q)
@@ -142,20 +142,20 @@ def test_task_space_torque_is_jacobian_transpose_law_and_clipped(kin):
     torque = task_space_torque(jac, tips, zero, ref, zero, force_ff, gravity, gains)
     per_tip_force = (100.0 * 0.001 + 0.2) * np.ones(3)
     expected = np.concatenate([jac[f].T @ per_tip_force for f in range(3)]) + gravity
-    np.testing.assert_allclose(torque, np.clip(expected, -0.397, 0.397))
+    np.testing.assert_allclose(torque, expected)
+    # the law does not clip: the safety layer alone does (and counts it)
     huge = task_space_torque(jac, tips, zero, tips + 1.0, zero, zero, gravity, gains)
-    assert np.all(np.abs(huge) <= robot.TORQUE_LIMIT_NM)
+    assert np.abs(huge).max() > robot.TORQUE_LIMIT_NM
     np.testing.assert_allclose(tip_velocities(jac, np.ones(9))[1], jac[1] @ np.ones(3))
 
 
-def test_computed_torque_is_clipped(kin):
+def test_computed_torque_at_rest_is_gravity_and_unclipped(kin):
     q = robot.JOINT_POS_DEFAULT_RAD
     zero = np.zeros(9)
     torque = computed_torque(kin, q, zero, q, zero, zero)
-    np.testing.assert_allclose(torque, np.clip(kin.gravity(q), -0.397, 0.397))
-    assert np.all(
-        np.abs(computed_torque(kin, q, zero, q + 2.0, zero, zero)) <= robot.TORQUE_LIMIT_NM
-    )
+    np.testing.assert_allclose(torque, kin.gravity(q), atol=1e-12)
+    far = computed_torque(kin, q, zero, q + 2.0, zero, zero)
+    assert np.abs(far).max() > robot.TORQUE_LIMIT_NM
 
 
 # -- grasp QP -------------------------------------------------------------------------------

@@ -44,8 +44,8 @@ def test_draws_stay_within_their_ranges(ranges):
 def test_bad_ranges_are_rejected():
     with pytest.raises(ValueError, match="cube_mass_scale"):
         DynamicsRanges(cube_mass_scale=(1.2, 0.8))
-    with pytest.raises(ValueError, match="position_noise_m"):
-        DynamicsRanges(position_noise_m=-0.001)
+    with pytest.raises(ValueError, match="position_noise_std_m"):
+        DynamicsRanges(position_noise_std_m=-0.001)
 
 
 def test_sample_changes_the_pybullet_world():
@@ -99,20 +99,27 @@ def test_latency_delays_the_applied_action():
         np.testing.assert_allclose(applied[i], torques[i - 3])
 
 
-def test_position_noise_is_bounded_and_fixed_within_a_frame():
-    sample = dataclasses.replace(NOMINAL.sample(np.random.default_rng(0)), position_noise_m=0.002)
+def test_position_noise_has_its_sigma_unclipped_and_is_fixed_within_a_frame():
+    sigma_m = 0.002
+    sample = dataclasses.replace(
+        NOMINAL.sample(np.random.default_rng(0)), position_noise_std_m=sigma_m
+    )
     platform = make_randomized_platform(sample)
     hold = to_platform_action(platform, JointCommand.hold())
     noise = {}
-    for _ in range(600):
+    for _ in range(6000):
         t = platform.append_desired_action(hold)
         seen = platform.get_camera_observation(t)
         true = platform.get_true_camera_observation(t)
         offset = seen.filtered_object_pose.position - true.filtered_object_pose.position
-        assert np.all(np.abs(offset) <= 0.002 + 1e-12)
         noise.setdefault(true.cameras[0].timestamp, set()).add(tuple(np.round(offset, 12)))
     assert all(len(offsets) == 1 for offsets in noise.values())  # one draw per frame
-    assert len({next(iter(o)) for o in noise.values()}) == len(noise) > 3  # new per frame
+    draws = np.array([next(iter(o)) for o in noise.values()])  # (frames, 3)
+    assert len(draws) >= 59
+    # σ per axis: the sample std of ~180 values is within 25 % of σ (a 4-sigma band)
+    assert abs(draws.std() / sigma_m - 1.0) < 0.25
+    # unclipped: a clip at σ would cap |offset| at σ; N(0, σ²) exceeds it for ~32 % of values
+    assert np.mean(np.abs(draws) > sigma_m) > 0.15
 
 
 def test_perturbed_episodes_draw_by_trajectory_seed():

@@ -48,6 +48,19 @@ def test_torque_is_clipped_and_counted():
     )
     np.testing.assert_array_equal(out.torque, np.full(9, robot.TORQUE_LIMIT_NM))
     assert layer.counts.command_over_limits == 1
+    np.testing.assert_array_equal(layer.torque_clipped_ticks_per_finger, [1, 1, 1])
+
+
+def test_clipped_torque_is_counted_per_finger():
+    layer = SafetyLayer()
+    torque = np.zeros(9)
+    torque[4] = -1.0  # finger 1's middle joint only
+    for _ in range(3):
+        out = layer.command(0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(torque)))
+    assert out.torque[4] == -robot.TORQUE_LIMIT_NM and layer.counts.command_over_limits == 3
+    np.testing.assert_array_equal(layer.torque_clipped_ticks_per_finger, [0, 3, 0])
+    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9))))
+    np.testing.assert_array_equal(layer.torque_clipped_ticks_per_finger, [0, 3, 0])
 
 
 def test_torque_towards_a_joint_limit_is_removed_near_the_limit():

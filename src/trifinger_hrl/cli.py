@@ -1,5 +1,5 @@
-"""``trifinger-hrl``: demo, evaluate, ablation, train, replay, run, plot-log, bench, calibrate,
-figures.
+"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, train, replay, run,
+plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -123,6 +123,56 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"replay verified: {'all' if report.all_replays_verified else 'NOT ALL'}")
     print(f"report: {Path(args.out) / 'report.md'}")
     return 0 if report.all_replays_verified in (True, None) else 1
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.robustness import (
+        GridError,
+        RobustnessGrid,
+        parse_values,
+        run_robustness,
+    )
+
+    if args.workers is not None and args.workers < 1:
+        raise CliInputError(f"--workers must be at least 1, got {args.workers}")
+    try:
+        grid = RobustnessGrid(
+            policy=args.policy,
+            backend=args.backend,
+            n=args.n,
+            seed=args.seed,
+            n_steps=args.steps,
+            mass_scales=parse_values(args.mass, "--mass"),
+            friction_scales=parse_values(args.friction, "--friction"),
+            noise_mm=parse_values(args.noise_mm, "--noise-mm"),
+            settings=tuple(args.set),
+        )
+    except GridError as err:
+        raise CliInputError(str(err)) from None
+    load_policy(grid.policy, grid.settings)
+    cells = len(grid.cells())
+    print(f"robustness: {cells} cells × {grid.n} trajectories, policy '{grid.policy}', "
+          f"{grid.backend}, {grid.n_steps} steps")  # fmt: skip
+    report = run_robustness(grid, args.out, workers=args.workers, resume=not args.fresh)
+    worst = min(report.cells, key=lambda c: c.mean_score)
+    print(f"episodes: {cells * grid.n} ({report.reused_episodes} reused)  "
+          f"workers: {report.workers}  wall: {report.wall_s:.0f} s")  # fmt: skip
+    print(f"worst cell: mass ×{worst.mass_scale:g}, friction ×{worst.friction_scale:g}, "
+          f"σ {worst.noise_mm:g} mm: mean score {worst.mean_score:.1f}")  # fmt: skip
+    out = Path(args.out)
+    print(f"written: {out / 'robustness.md'}, robustness.json, robustness.png")
+    return 0
+
+
+def cmd_arena_map(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.arena_map import ArenaMapError, arena_map
+
+    try:
+        path = arena_map(args.reports, args.out)
+    except ArenaMapError as err:
+        raise CliInputError(str(err)) from None
+    print(f"arena map: {path}")
+    return 0
 
 
 def _train_run_variant(label: str, folder: str):
@@ -351,6 +401,47 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulator (default pybullet, the official one; mujoco: no replay)",
     )
     ev.set_defaults(func=cmd_evaluate)
+
+    rb = sub.add_parser(
+        "robustness", help="score map over cube mass × cube friction × tracking noise"
+    )
+    rb.add_argument("--policy", default="default", help=f"one of: {policies}")
+    rb.add_argument(
+        "--backend",
+        choices=tuple(SIM_BACKENDS),
+        default="mujoco",
+        help="simulator (default mujoco, ~3x faster; no replay either way)",
+    )
+    rb.add_argument("--n", type=int, default=3, help="seeded trajectories per cell (default 3)")
+    rb.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    rb.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    rb.add_argument("--out", default="robustness", help="output folder (default robustness/)")
+    rb.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    rb.add_argument(
+        "--mass",
+        default="0.6,1.0,1.4,1.8",
+        help="cube mass scales, × 0.094 kg (default %(default)s)",
+    )
+    rb.add_argument(
+        "--friction", default="0.5,0.75,1.0", help="cube friction scales (default %(default)s)"
+    )
+    rb.add_argument(
+        "--noise-mm",
+        default="0,2,4",
+        help="tracking noise σ per axis [mm], unclipped Gaussian (default %(default)s)",
+    )
+    rb.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="skill setting, repeatable"
+    )
+    rb.add_argument(
+        "--fresh", action="store_true", help="run every episode again, even those already in --out"
+    )
+    rb.set_defaults(func=cmd_robustness)
+
+    am = sub.add_parser("arena-map", help="segment cost against goal radius and height")
+    am.add_argument("reports", nargs="+", metavar="REPORT", help="report.json or robustness.json")
+    am.add_argument("--out", default="arena_map.png", help="PNG path (default arena_map.png)")
+    am.set_defaults(func=cmd_arena_map)
 
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
     _add_protocol_options(ab, out_default="ablation")

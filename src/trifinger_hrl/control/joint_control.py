@@ -1,4 +1,5 @@
-"""Joint-torque laws, always clipped to ``trifingerpro_limits``.
+"""Joint-torque laws. They return what the law asks for, unclipped: the safety layer
+(``platform/safety.py``) alone clips to ``trifingerpro_limits`` and counts what it clipped.
 
 Task space (per finger ``i``, PD plus feed-forward force plus gravity)::
 
@@ -16,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl.control.kinematics import TriFingerKinematics
-from trifinger_hrl.platform.command import clip_torque
 
 
 @dataclass(frozen=True)
@@ -40,14 +40,13 @@ def task_space_torque(
     gravity_Nm: np.ndarray,
     gains: TipImpedanceGains,
 ) -> np.ndarray:
-    """Joint torques [N·m] (9,) of the task-space law above, clipped to the limits."""
+    """Joint torques [N·m] (9,) of the task-space law above."""
     force = (
         gains.stiffness_N_per_m * (tip_pos_ref - tip_pos_world)
         + gains.damping_Ns_per_m * (tip_vel_ref - tip_vel_world)
         + tip_force_ff_N
     )
-    torque = np.einsum("fij,fi->fj", jacobians, force).ravel() + gravity_Nm
-    return clip_torque(torque)
+    return np.einsum("fij,fi->fj", jacobians, force).ravel() + gravity_Nm
 
 
 def computed_torque(
@@ -60,6 +59,6 @@ def computed_torque(
     kp_per_s2: float = 400.0,
     kd_per_s: float = 40.0,
 ) -> np.ndarray:
-    """Joint-space computed torque [N·m] (9,), clipped to the limits."""
+    """Joint-space computed torque [N·m] (9,)."""
     ddq = ddq_ref_radps2 + kp_per_s2 * (q_ref_rad - q_rad) + kd_per_s * (dq_ref_radps - dq_radps)
-    return clip_torque(kinematics.rnea(q_rad, dq_radps, ddq))
+    return kinematics.rnea(q_rad, dq_radps, ddq)

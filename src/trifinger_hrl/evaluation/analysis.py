@@ -1,4 +1,4 @@
-"""Where an episode's cost goes.
+"""Where an episode's cost goes: by phase (``cost_breakdown``) and by goal (``segment_records``).
 
 Every step's official cost splits into an xy part ``‖e_xy‖ / 0.39 / 2`` and a z part
 ``|e_z| / 0.1 / 2``. Steps are put in three bins:
@@ -11,6 +11,7 @@ Every step's official cost splits into an xy part ``‖e_xy‖ / 0.39 / 2`` and 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,3 +67,52 @@ def cost_breakdown(
         steady_xy=float(xy[steady].sum()),
         steady_z=float(z[steady].sum()),
     )
+
+
+@dataclass(frozen=True)
+class SegmentRecord:
+    """The cost of one goal segment: the steps while goal ``goal_index`` is active."""
+
+    goal_index: int
+    goal_world_m: tuple[float, float, float]
+    previous_goal_z_m: float | None  # None for the first goal (the cube starts on the table)
+    start_step: int
+    steps: int  # steps of this segment inside the episode (fewer if it was cut short)
+    cost: float  # summed official cost over the segment
+    drops: int | None  # drops counted while this goal was active; None if not recorded
+
+    @property
+    def goal_radius_m(self) -> float:
+        """Distance of the goal from the arena centre in xy [m]."""
+        return float(np.hypot(self.goal_world_m[0], self.goal_world_m[1]))
+
+
+def segment_records(
+    trace: EpisodeTrace, trajectory: Trajectory, drop_s: Sequence[float] | None = None
+) -> tuple[SegmentRecord, ...]:
+    """Cost (and drops) per goal segment of the steps in ``trace``.
+
+    ``drop_s`` are the times [s] at which the policy detected a drop; a segment's
+    drops are those within its steps.
+    """
+    n = len(trace.cost)
+    bounds = [int(s) for s in trajectory.start_steps if s < n] + [n]
+    drop_steps = None if drop_s is None else np.rint(np.asarray(drop_s) / robot.CONTROL_DT_S)
+    records = []
+    for i, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+        drops = None
+        if drop_steps is not None:
+            drops = int(np.count_nonzero((drop_steps >= lo) & (drop_steps < hi)))
+        goal = trajectory.goals_world_m[i]
+        records.append(
+            SegmentRecord(
+                goal_index=i,
+                goal_world_m=(float(goal[0]), float(goal[1]), float(goal[2])),
+                previous_goal_z_m=None if i == 0 else float(trajectory.goals_world_m[i - 1][2]),
+                start_step=lo,
+                steps=hi - lo,
+                cost=float(trace.cost[lo:hi].sum()),
+                drops=drops,
+            )
+        )
+    return tuple(records)

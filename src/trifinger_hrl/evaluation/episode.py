@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
+from trifinger_hrl.evaluation.recovery import RecoveryStats, recovery_stats
 from trifinger_hrl.planner.policies import Policy
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.safety import InterventionCounts, SafetyConfig, SafetyLayer
@@ -38,6 +39,8 @@ class Tick:
 
 
 TickHook = Callable[[Tick], None]
+#: an applied joint torque at least this large counts as saturated [N·m]
+SATURATED_TORQUE_NM = 0.99 * robot.TORQUE_LIMIT_NM
 
 
 @dataclass(frozen=True)
@@ -59,9 +62,14 @@ class EpisodeResult:
     steps: int
     wall_s: float  # wall-clock time of the loop [s]
     commands_over_limits: int  # policy commands outside trifingerpro_limits (then clipped)
-    drops: int  # cube drops or lost contacts the policy recovered from
+    drops: int  # cube drops or lost contacts
     interventions: InterventionCounts
     trace: EpisodeTrace
+    recovery: RecoveryStats
+    #: fraction of ticks on which finger i's applied torque (the observation's) saturated
+    saturated_fraction_per_finger: tuple[float, float, float]
+    #: fraction of ticks on which the safety layer clipped finger i's commanded torque
+    clipped_fraction_per_finger: tuple[float, float, float]
 
 
 class EpisodeLoop:
@@ -98,6 +106,7 @@ class EpisodeLoop:
         self.k = 0  # ticks done
         self.last_t = -1  # time index of the last tick
         self.wall_s = 0.0
+        self.saturated_ticks_per_finger = np.zeros(robot.N_FINGERS, dtype=int)
         self._action = to_platform_action(platform, JointCommand.hold())
 
     @property
@@ -131,6 +140,8 @@ class EpisodeLoop:
             self.cube_pos_world_m[k] = scored_obs.filtered_object_pose.position
             if self.score:
                 self.cost[k] = step_cost(self._official, t, self.cube_pos_world_m[k])
+            saturated = np.abs(robot_obs.torque) >= SATURATED_TORQUE_NM
+            self.saturated_ticks_per_finger += saturated.reshape(robot.N_FINGERS, 3).any(axis=1)
             command = None
             if k + 1 < self.n_steps:
                 now_s = platform.get_timestamp_ms(t) / 1000.0
@@ -155,6 +166,7 @@ class EpisodeLoop:
             goal_world_m=self.goal_world_m[:k],
             cost=self.cost[:k],
         )
+        ticks = max(k, 1)
         return EpisodeResult(
             score=-sum(self.cost[:k].tolist()),  # sequential sum, as the official replay adds
             steps=k,
@@ -163,7 +175,18 @@ class EpisodeLoop:
             drops=self.policy.drops,
             interventions=self.safety.counts,
             trace=trace,
+            recovery=recovery_stats(
+                getattr(self.policy, "phase_changes", []), k * robot.CONTROL_DT_S
+            ),
+            saturated_fraction_per_finger=_fractions(self.saturated_ticks_per_finger, ticks),
+            clipped_fraction_per_finger=_fractions(
+                self.safety.torque_clipped_ticks_per_finger, ticks
+            ),
         )
+
+
+def _fractions(counts: np.ndarray, ticks: int) -> tuple[float, float, float]:
+    return tuple(float(c) / ticks for c in counts)
 
 
 def run_episode(

@@ -2,7 +2,8 @@
 
 Each worker runs one 120 000-step episode, stores the platform's action log,
 draws the tracking plot and, unless skipped, re-scores the log with the official
-``replay_action_log``.
+``replay_action_log``. ``run_jobs`` is the process pool; ``evaluate`` and the
+robustness grid (``robustness.py``) both feed it ``EpisodeJob``s.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import gc
 import multiprocessing
 import os
 import time
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,20 +21,26 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.analysis import cost_breakdown
+from trifinger_hrl.evaluation.analysis import cost_breakdown, segment_records
 from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.plots import plot_tracking
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import SIM_BACKENDS, check_backend, make_platform
-from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, make_randomized_platform
+from trifinger_hrl.platform.randomized import (
+    PERTURBED_DYNAMICS,
+    DynamicsSample,
+    make_randomized_platform,
+)
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
 
 
 @dataclass(frozen=True)
 class EpisodeJob:
+    """One episode for a worker; ``dynamics`` is a name of ``DYNAMICS`` or an explicit draw."""
+
     index: int
     seed: int | None
     trajectory_json: str
@@ -41,8 +49,9 @@ class EpisodeJob:
     replay: bool
     n_steps: int = robot.EPISODE_STEPS
     settings: tuple[str, ...] = ()
-    dynamics: str = "nominal"
+    dynamics: str | DynamicsSample = "nominal"
     backend: str = "pybullet"
+    keep_action_log: bool = True  # False: no action_log_XX.p (the report's action_log is "")
 
 
 DYNAMICS = ("nominal", "perturbed")
@@ -53,13 +62,22 @@ def replay_applies(dynamics: str, backend: str) -> bool:
     return dynamics == "nominal" and backend == "pybullet"
 
 
-def make_episode_platform(dynamics: str, seed: int | None, backend: str = "pybullet"):
-    """The backend's simulator, or one with ``PERTURBED_DYNAMICS`` drawn from ``seed``.
+def make_episode_platform(
+    dynamics: str | DynamicsSample,
+    seed: int | None,
+    backend: str = "pybullet",
+    keep_action_log: bool = True,
+):
+    """The backend's simulator, one with ``PERTURBED_DYNAMICS`` drawn from ``seed``, or
+    one with the given ``DynamicsSample``.
 
-    The draw depends on the trajectory seed only, so every policy (and backend)
-    meets the same perturbation on the same trajectory.
+    The ``"perturbed"`` draw depends on the trajectory seed only, so every policy (and
+    backend) meets the same perturbation on the same trajectory. ``keep_action_log``
+    only matters for a MuJoCo platform with a ``DynamicsSample`` (PyBullet always logs).
     """
     check_backend(backend)
+    if isinstance(dynamics, DynamicsSample):
+        return make_randomized_platform(dynamics, backend, keep_action_log=keep_action_log)
     if dynamics == "nominal":
         return make_platform(SIM_BACKENDS[backend])
     if dynamics == "perturbed":
@@ -74,7 +92,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     out_dir = Path(job.out_dir)
     log_path = out_dir / f"action_log_{job.index:02d}.p"
     plot_path = out_dir / f"episode_{job.index:02d}.png"
-    platform = make_episode_platform(job.dynamics, job.seed, job.backend)
+    platform = make_episode_platform(job.dynamics, job.seed, job.backend, job.keep_action_log)
     result = run_episode(
         load_policy(job.policy, job.settings),
         trajectory,
@@ -82,7 +100,8 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         job.n_steps,
         safety_config=SIMULATION_SAFETY,
     )
-    platform.store_action_log(str(log_path))
+    if job.keep_action_log:
+        platform.store_action_log(str(log_path))
     del platform  # its action log holds ~1 GB; free it before the replay loads the file
     gc.collect()
     plot_tracking(result.trace, plot_path, title=f"{job.policy}, episode {job.index}")
@@ -103,9 +122,57 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         commands_over_limits=result.commands_over_limits,
         drops=result.drops,
         cost=cost_breakdown(result.trace, trajectory),
-        action_log=log_path.name,
+        action_log=log_path.name if job.keep_action_log else "",
         plot=plot_path.name,
+        segments=segment_records(result.trace, trajectory, result.recovery.drop_s),
+        recovery=result.recovery,
+        saturated_fraction_per_finger=result.saturated_fraction_per_finger,
+        clipped_fraction_per_finger=result.clipped_fraction_per_finger,
     )
+
+
+def run_jobs(
+    jobs: Sequence[EpisodeJob], workers: int, progress: bool = True, done_before: int = 0
+) -> Iterator[tuple[EpisodeJob, EpisodeReport]]:
+    """Run ``jobs`` in one pool of ``workers`` processes; yield ``(job, report)`` as each ends.
+
+    The progress bar counts ``done_before`` episodes (finished earlier) as done. On an
+    exception (Ctrl-C included) the pool stops at once: no queued episode starts.
+    """
+    if not jobs:
+        return
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=max(1, workers), mp_context=context)
+    try:
+        futures = {pool.submit(run_job, job): job for job in jobs}
+        bar = tqdm(
+            as_completed(futures),
+            total=done_before + len(jobs),
+            initial=done_before,
+            unit="episode",
+            disable=not progress,
+        )
+        for future in bar:
+            report = future.result()
+            bar.set_postfix(last_score=f"{report.score:.0f}")
+            yield futures[future], report
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued episodes and end the running ones (their results are lost).
+
+    ``cancel_futures`` alone leaves the episodes already handed to the workers running
+    after Ctrl-C; ending the workers needs the pool's process table, read before
+    ``shutdown`` clears it.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 def seeded_trajectories(n: int, seed: int) -> list[tuple[int, Trajectory]]:
@@ -155,15 +222,7 @@ def evaluate(
         for i, (seed, traj) in enumerate(trajectories)
     ]
     start = time.perf_counter()
-    reports: list[EpisodeReport] = []
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = [pool.submit(run_job, job) for job in jobs]
-        bar = tqdm(as_completed(futures), total=len(jobs), unit="episode", disable=not progress)
-        for future in bar:
-            report = future.result()
-            reports.append(report)
-            bar.set_postfix(last_score=f"{report.score:.0f}")
+    reports = [report for _, report in run_jobs(jobs, workers, progress)]
     reports.sort(key=lambda r: r.index)
     verified = None if not replay else all(r.replay_verified for r in reports)
     name = (

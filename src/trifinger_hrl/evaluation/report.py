@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trifinger_hrl.evaluation.analysis import CostBreakdown
+from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
+from trifinger_hrl.evaluation.recovery import RecoveryStats
 
 
 @dataclass(frozen=True)
@@ -26,8 +27,51 @@ class EpisodeReport:
     commands_over_limits: int
     drops: int
     cost: CostBreakdown
-    action_log: str
+    action_log: str  # file name in the report's folder; "" when not stored
     plot: str
+    segments: tuple[SegmentRecord, ...] = ()  # cost per goal segment (older reports: none)
+    recovery: RecoveryStats | None = None  # drops, time to recover each, time not carrying
+    #: fraction of ticks with a saturated applied torque, per finger (older reports: none)
+    saturated_fraction_per_finger: tuple[float, ...] = ()
+    #: fraction of ticks on which the safety layer clipped the commanded torque, per finger
+    clipped_fraction_per_finger: tuple[float, ...] = ()
+
+    @classmethod
+    def from_dict(cls, data: dict) -> EpisodeReport:
+        """The report as ``asdict`` wrote it into ``report.json`` (segments may be absent)."""
+        segments = tuple(
+            SegmentRecord(**{**s, "goal_world_m": tuple(s["goal_world_m"])})
+            for s in data.get("segments", ())
+        )
+        recovery = data.get("recovery")
+        if recovery is not None:
+            recovery = RecoveryStats(
+                **{
+                    **recovery,
+                    "drop_s": tuple(recovery["drop_s"]),
+                    "recovery_s": tuple(recovery["recovery_s"]),
+                }
+            )
+        return cls(
+            **{
+                **data,
+                "cost": CostBreakdown(**data["cost"]),
+                "segments": segments,
+                "recovery": recovery,
+                "saturated_fraction_per_finger": tuple(
+                    data.get("saturated_fraction_per_finger", ())
+                ),
+                "clipped_fraction_per_finger": tuple(data.get("clipped_fraction_per_finger", ())),
+            }
+        )
+
+
+def _recovery_cell(recovery: RecoveryStats | None) -> str:
+    """Each drop's time to carry again [s]; "never" for one the episode did not recover."""
+    if recovery is None:
+        return ""
+    cells = [f"{s:.1f}" for s in recovery.recovery_s] + ["never"] * recovery.unrecovered
+    return ", ".join(cells) if cells else "–"
 
 
 @dataclass(frozen=True)
@@ -77,8 +121,9 @@ class EvaluationReport:
             f"drops: {sum(e.drops for e in self.episodes)}",
             "",
             "| episode | seed | score | paper reward | replay score | verified "
-            "| over-limit commands | drops | wall [s] |",
-            "|---:|---:|---:|---:|---:|:---:|---:|---:|---:|",
+            "| over-limit commands | drops | recovery [s] | not carrying [s] "
+            "| saturated torque, fingers 0/1/2 [% of ticks] | wall [s] |",
+            "|---:|---:|---:|---:|---:|:---:|---:|---:|---:|---:|---:|---:|",
         ]
         for e in self.episodes:
             replay = "" if e.replay_score is None else f"{e.replay_score:.0f}"
@@ -86,7 +131,10 @@ class EvaluationReport:
             seed = "" if e.seed is None else str(e.seed)
             lines.append(
                 f"| {e.index} | {seed} | {e.score:.0f} | {e.paper_reward:.1f} | {replay} | {ok} | "
-                f"{e.commands_over_limits} | {e.drops} | {e.wall_s:.0f} |"
+                f"{e.commands_over_limits} | {e.drops} | {_recovery_cell(e.recovery)} | "
+                f"{'' if e.recovery is None else f'{e.recovery.not_carrying_s:.1f}'} | "
+                f"{'/'.join(f'{100 * f:.1f}' for f in e.saturated_fraction_per_finger)} | "
+                f"{e.wall_s:.0f} |"
             )
         lines += [
             "",
@@ -100,6 +148,11 @@ class EvaluationReport:
                 for name in ("startup", "transit_xy", "transit_z", "steady_xy", "steady_z")
             )
             + " |",
+        ]
+        lines += [
+            "",
+            "Cost per goal segment: `episodes[].segments` in `report.json`; "
+            "`trifinger-hrl arena-map report.json` draws it against the goals' positions.",
         ]
         failed = [e for e in self.episodes if e.replay_verified is False]
         if failed:

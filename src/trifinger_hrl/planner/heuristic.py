@@ -41,6 +41,10 @@ class SkillPolicy(Policy):
     def drops(self) -> int:
         return self.skills.drops
 
+    @property
+    def phase_changes(self) -> list[tuple[float, str]]:
+        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes]
+
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
         return self.skills.step(t, robot_observation, camera_observation)
 

@@ -10,7 +10,7 @@ import abc
 from collections.abc import Callable, Sequence
 
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.task import Trajectory, parse_trajectory
+from trifinger_hrl.task import Trajectory, TrajectorySource, load_trajectory
 
 
 class UnknownPolicyError(ValueError):
@@ -25,11 +25,13 @@ class Policy(abc.ABC):
     def __init__(self) -> None:
         self.trajectory: Trajectory | None = None
 
-    def reset(self, trajectory) -> None:
-        """Start an episode on ``trajectory`` (``Trajectory`` or ``[(t, [x, y, z]), ...]``)."""
-        self.trajectory = (
-            trajectory if isinstance(trajectory, Trajectory) else parse_trajectory(trajectory)
-        )
+    def reset(self, trajectory: TrajectorySource) -> None:
+        """Start an episode on ``trajectory``: anything ``load_trajectory`` takes.
+
+        That is a ``Trajectory``, ``[(t, [x, y, z]), ...]`` (also ``mct.sample_goal()``'s
+        numpy form), ``{"goal": [...]}``, JSON text or a file path.
+        """
+        self.trajectory = load_trajectory(trajectory)
 
     @property
     def status(self) -> str:
@@ -40,6 +42,11 @@ class Policy(abc.ABC):
     def drops(self) -> int:
         """How often the cube was dropped (or a contact lost) in this episode."""
         return 0
+
+    @property
+    def phase_changes(self) -> list[tuple[float, str]]:
+        """``(time [s], phase)`` at every change of what the policy does; empty if it has none."""
+        return []
 
     @abc.abstractmethod
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:

@@ -10,8 +10,8 @@ from the simulator's nominal value; ``sample`` draws one ``DynamicsSample``
 - camera delay: the platform's own ``camera_delay_steps``;
 - command latency and object-position noise: the ``RandomizedPlatform`` wrapper.
   It applies the action appended ``latency_steps`` ticks earlier (the first
-  ones are holds) and adds one Gaussian offset, clipped to
-  ``position_noise_m`` per axis, to the object position of each camera frame.
+  ones are holds) and adds one Gaussian offset ``N(0, σ²)`` per axis, unclipped,
+  to the object position of each camera frame (σ = ``position_noise_std_m``).
 
 The policy sees the noisy pose; ``get_true_camera_observation`` gives the
 undisturbed one, which the episode loop scores.
@@ -51,7 +51,7 @@ class DynamicsRanges:
     joint_damping_Nms_per_rad: Range = (0.0, 0.02)
     latency_steps: tuple[int, int] = (0, 3)  # command latency [ticks], inclusive
     camera_delay_steps: tuple[int, int] = (70, 110)  # inclusive; the platform's nominal is 90
-    position_noise_m: float = 0.002  # per-axis bound of the noise of each camera frame
+    position_noise_std_m: float = 0.001  # σ per axis of each camera frame's noise, unclipped
 
     def __post_init__(self) -> None:
         _check_range("cube_mass_scale", self.cube_mass_scale, 1e-3)
@@ -60,8 +60,10 @@ class DynamicsRanges:
         _check_range("joint_damping_Nms_per_rad", self.joint_damping_Nms_per_rad)
         _check_range("latency_steps", self.latency_steps)
         _check_range("camera_delay_steps", self.camera_delay_steps)
-        if not (0.0 <= self.position_noise_m < 0.05):
-            raise ValueError(f"position_noise_m must be in [0, 0.05), got {self.position_noise_m}")
+        if not (0.0 <= self.position_noise_std_m < 0.05):
+            raise ValueError(
+                f"position_noise_std_m must be in [0, 0.05), got {self.position_noise_std_m}"
+            )
 
     def sample(self, rng: np.random.Generator) -> DynamicsSample:
         def uniform(value: Range) -> float:
@@ -76,7 +78,7 @@ class DynamicsRanges:
             camera_delay_steps=int(
                 rng.integers(self.camera_delay_steps[0], self.camera_delay_steps[1] + 1)
             ),
-            position_noise_m=self.position_noise_m,
+            position_noise_std_m=self.position_noise_std_m,
             noise_seed=int(rng.integers(2**31)),
         )
 
@@ -92,7 +94,7 @@ NOMINAL = DynamicsRanges(
     joint_damping_Nms_per_rad=(0.0, 0.0),
     latency_steps=(0, 0),
     camera_delay_steps=(robot.CAMERA_DELAY_STEPS, robot.CAMERA_DELAY_STEPS),
-    position_noise_m=0.0,
+    position_noise_std_m=0.0,
 )
 #: Training-time randomization of TP+CP+DR (the issue's list).
 TRAINING_RANDOMIZATION = DynamicsRanges()
@@ -104,7 +106,7 @@ PERTURBED_DYNAMICS = DynamicsRanges(
     joint_damping_Nms_per_rad=(0.0, 0.0),
     latency_steps=(0, 0),
     camera_delay_steps=(90, 90),
-    position_noise_m=0.002,
+    position_noise_std_m=0.002,
 )
 
 
@@ -118,7 +120,7 @@ class DynamicsSample:
     joint_damping_Nms_per_rad: float
     latency_steps: int
     camera_delay_steps: int
-    position_noise_m: float
+    position_noise_std_m: float  # σ per axis [m], unclipped
     noise_seed: int = 0
 
 
@@ -172,8 +174,7 @@ class RandomizedPlatform:
         timestamp = true.cameras[0].timestamp
         if timestamp != self._frame_timestamp:  # a new frame: a new noise draw
             self._frame_timestamp = timestamp
-            bound = self.sample.position_noise_m
-            self._noise_m = np.clip(self._rng.normal(0.0, bound / 2, 3), -bound, bound)
+            self._noise_m = self._rng.normal(0.0, self.sample.position_noise_std_m, 3)
         poses = []
         for pose in (true.object_pose, true.filtered_object_pose):
             position = np.asarray(pose.position, dtype=float) + self._noise_m

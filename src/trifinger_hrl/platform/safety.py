@@ -132,6 +132,8 @@ class SafetyLayer:
     def __init__(self, config: SafetyConfig = SafetyConfig()) -> None:
         self.config = config
         self.counts = InterventionCounts()
+        #: ticks on which the policy asked finger i for a torque beyond the limit (clipped)
+        self.torque_clipped_ticks_per_finger = np.zeros(robot.N_FINGERS, dtype=int)
         self.tracking = TrackingMonitor(config)
         self._last_safe: JointCommand | None = None
         self._hold_position: np.ndarray | None = None
@@ -208,7 +210,9 @@ class SafetyLayer:
 
     def _filter_near_limits(self, torque, position, q, dq) -> JointCommand:
         cfg = self.config
-        over = torque.max() > robot.TORQUE_LIMIT_NM or torque.min() < -robot.TORQUE_LIMIT_NM
+        torque_over = np.abs(torque) > robot.TORQUE_LIMIT_NM
+        over = bool(torque_over.any())
+        self.torque_clipped_ticks_per_finger += torque_over.reshape(robot.N_FINGERS, 3).any(axis=1)
         if position is not None:
             over = over or bool(
                 (position < robot.JOINT_POS_LOW_RAD).any()

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.control.cube_estimate import CubeStateEstimator
+from trifinger_hrl.control.cube_estimate import CubeEstimateConfig, CubeStateEstimator
 from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
@@ -40,7 +40,7 @@ from trifinger_hrl.control.joint_control import (
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
 from trifinger_hrl.control.quintic import QuinticPath
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
-from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
+from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming
 from trifinger_hrl.task import Trajectory
 
@@ -78,7 +78,11 @@ class SkillConfig:
     approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
     grasp_s: float = 0.3
     release_s: float = 0.5
+    release_out_m: float = 0.04  # release: fingertips back off this far sideways…
+    release_up_m: float = 0.05  # …and this far up
     still_tolerance_m: float = 0.001  # cube is still: two frames this close
+    settle_timeout_s: float = 0.6  # after the release, approach at the latest this much later
+    table_clearance_m: float = 0.002  # carried cube centre stays this far above half its width
     lost_contact_m: float = 0.025  # estimated cube slipped this far from the fingertips
     integral_gain_per_s: float = 1.5  # cube-error integral in the fingertip targets
     integral_limit_m: float = 0.02
@@ -86,6 +90,7 @@ class SkillConfig:
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
+    estimate: CubeEstimateConfig = field(default_factory=CubeEstimateConfig)
 
     def __post_init__(self) -> None:
         if self.carry_mode not in CARRY_MODES:
@@ -159,7 +164,7 @@ class GraspAndCarry:
         self.choose_contacts = choose_contacts
         self.kinematics = kinematics or TriFingerKinematics()
         self.qp = GraspForceQP(config.qp)
-        self.estimator = CubeStateEstimator()
+        self.estimator = CubeStateEstimator(config.estimate)
         self.trajectory: Trajectory | None = None
         self.drops = 0
 
@@ -170,6 +175,7 @@ class GraspAndCarry:
         self.phase = Phase.APPROACH
         self.phase_start_s = 0.0
         self.drops = 0
+        self.phase_changes: list[tuple[float, Phase]] = [(0.0, Phase.APPROACH)]  # (time [s], phase)
         self._grasp: _Grasp | None = None
         self._plan: CarryPlan | None = None
         self._release: QuinticPath | None = None
@@ -207,7 +213,7 @@ class GraspAndCarry:
             self._start_carry(time_s)
         if self.phase is Phase.CARRY and self._contact_lost():
             self._start_release(time_s, tips)
-        if self.phase is Phase.RELEASE and self._release.done(time_s) and self._cube_still:
+        if self.phase is Phase.RELEASE and self._settled(time_s):
             self._grasp = None
             self._enter(Phase.APPROACH, time_s)
             self._start_approach(t, time_s, tips, pose)
@@ -228,6 +234,7 @@ class GraspAndCarry:
     def _enter(self, phase: Phase, time_s: float) -> None:
         self.phase = phase
         self.phase_start_s = time_s
+        self.phase_changes.append((time_s, phase))
 
     def _start_approach(self, t: int, time_s: float, tips: np.ndarray, pose) -> None:
         cfg = self.config
@@ -258,13 +265,20 @@ class GraspAndCarry:
         away = tips - tips.mean(axis=0)
         away[:, 2] = 0.0
         away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
-        target = tips + 0.04 * away + np.array([0.0, 0.0, 0.05])
+        up = np.array([0.0, 0.0, self.config.release_up_m])
+        target = tips + self.config.release_out_m * away + up
         self._release = QuinticPath(tips, target, self.config.release_s, time_s)
         self._grasp = None
         self._cube_still = False
         self._enter(Phase.RELEASE, time_s)
 
     # -- helpers -----------------------------------------------------------------------
+    def _settled(self, time_s: float) -> bool:
+        """Released, and the cube at rest or ``settle_timeout_s`` over (noisy frames disagree)."""
+        if not self._release.done(time_s):
+            return False
+        return self._cube_still or time_s >= self._release.end_time_s + self.config.settle_timeout_s
+
     def _track_stillness(self) -> None:
         position = self.estimator.camera_position
         if self._previous_frame_pos is not None:
@@ -307,7 +321,15 @@ class GraspAndCarry:
         self._integral = np.minimum(
             np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m
         )
-        tip_ref = ref_pos + self._integral + self._grasp.tip_offsets_world
+        cube_target = ref_pos + self._integral
+        floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
+        if cube_target[2] < floor_m:
+            # the table: a target below resting height drags the cube along it (and out of
+            # the grasp); floor the target and keep the integral from winding up against it
+            self._integral[2] = max(self._integral[2], min(0.0, floor_m - ref_pos[2]))
+            cube_target = ref_pos + self._integral
+            cube_target[2] = max(cube_target[2], floor_m)
+        tip_ref = cube_target + self._grasp.tip_offsets_world
         position_mode = cfg.carry_mode == "position"
         if self._forces is None or self._ticks_since_qp >= cfg.qp_period_ticks:
             if jacobians is None:
@@ -331,5 +353,5 @@ class GraspAndCarry:
         # matrix and the force torques Jᵀf are refreshed with the QP (100 Hz): over 10 ms
         # J changes by a median 3e-6 and at most 1.3 % (seed 0, 60 s of carrying), and
         # the step itself is small (tracking error + squeeze depth).
-        q_ref = clip_joint_targets(q + apply_blocks(self._dls, tip_ref - tips))
-        return JointCommand(torque=clip_torque(self._force_torque + gravity), position=q_ref)
+        q_ref = q + apply_blocks(self._dls, tip_ref - tips)
+        return JointCommand(torque=self._force_torque + gravity, position=q_ref)
