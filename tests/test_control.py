@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from trifinger_hrl import robot
-from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix
+from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix, unopposed
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
     computed_torque,
@@ -183,14 +183,16 @@ def test_grasp_matrix_maps_forces_to_wrench():
 )
 def test_feasible_wrench_is_met_inside_the_cones(wrench):
     config = GraspQPConfig()
-    result = GraspForceQP(config).solve(POINTS, INWARD, CENTER, np.array(wrench))
+    qp = GraspForceQP(config)
+    result = qp.solve(POINTS, INWARD, CENTER, np.array(wrench))
     assert result.feasible and result.residual < 1e-6
     achieved = grasp_matrix(POINTS, CENTER) @ result.forces_world_N.ravel()
     np.testing.assert_allclose(achieved, wrench, atol=1e-6)
-    for force, normal in zip(result.forces_world_N, INWARD, strict=True):
+    least = qp.min_normal_forces_N(INWARD)
+    for force, normal, f_min in zip(result.forces_world_N, INWARD, least, strict=True):
         normal_part = force @ normal
         tangential = np.linalg.norm(force - normal_part * normal)
-        assert normal_part >= config.min_normal_force_N - 1e-7
+        assert normal_part >= f_min - 1e-7
         assert normal_part <= config.max_normal_force_N + 1e-7
         # the pyramid is inscribed in the cone up to a factor √2
         assert tangential <= np.sqrt(2) * config.friction_coefficient * normal_part + 1e-7
@@ -203,3 +205,18 @@ def test_infeasible_wrench_gives_best_effort_and_flag():
     assert np.all(np.isfinite(result.forces_world_N))
     # best effort: as much lift as the cones allow
     assert result.forces_world_N[:, 2].sum() > 2.0
+
+
+def test_the_unopposed_finger_presses_least():
+    # fingers 1 and 2 press against each other on ±x; finger 0 alone on +y
+    np.testing.assert_array_equal(unopposed(INWARD), [True, False, False])
+    np.testing.assert_array_equal(
+        unopposed(np.array([[1.0, 0, 0], [0, 1.0, 0], [-0.7, -0.7, 0]])), [True, True, True]
+    )
+    config = GraspQPConfig(min_normal_force_N=1.2, unopposed_min_normal_force_N=0.3)
+    qp = GraspForceQP(config)
+    np.testing.assert_allclose(qp.min_normal_forces_N(INWARD), [0.3, 1.2, 1.2])
+    weight = np.array([0.0, 0.0, robot.CUBE_MASS_KG * 9.81, 0.0, 0.0, 0.0])
+    forces = qp.solve(POINTS, INWARD, CENTER, weight).forces_world_N
+    normal = np.einsum("ij,ij->i", forces, INWARD)
+    assert normal[0] == pytest.approx(0.3, abs=1e-6) and np.all(normal[1:] >= 1.2 - 1e-7)

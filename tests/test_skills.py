@@ -165,3 +165,32 @@ def test_a_released_cube_is_approached_again_even_with_noisy_frames():
     # σ = 4 mm frames never agree within 1 mm: the settle time-out decides
     noisy_s = _approach_again_after_release_s(0.004)
     assert noisy_s == pytest.approx(config.release_s + config.settle_timeout_s, abs=0.002)
+
+
+@pytest.mark.parametrize(
+    "settings, drops",
+    [
+        ((), 0),  # the unopposed finger presses lightly: the cube is held
+        # the grasp before: every finger pressed alike, and the others' friction went into
+        # balancing the lone finger instead of holding the cube, which slid out on the first lift
+        (("qp.unopposed_min_normal_force_N=1.0", "unopposed_squeeze_depth_m=0.004"), 1),
+    ],
+)
+def test_a_heavy_cube_is_held_on_its_first_lift(settings, drops):
+    """Regression: cube ×1.4 (132 g), MuJoCo, the unseen trajectory seed 200 (goal at the edge)."""
+    import dataclasses
+
+    from trifinger_hrl.platform.randomized import NOMINAL, make_randomized_platform
+    from trifinger_hrl.task import sample_trajectory
+
+    sample = dataclasses.replace(
+        NOMINAL.sample(np.random.default_rng(0)), cube_mass_kg=1.4 * robot.CUBE_MASS_KG
+    )
+    platform = make_randomized_platform(sample, "mujoco", keep_action_log=False)
+    trajectory = sample_trajectory(200)
+    policy = trifinger_hrl.load_policy("heuristic", settings)
+    result = run_episode(policy, trajectory, platform, 4000, safety_config=SIMULATION_SAFETY)
+    assert result.drops == drops
+    if drops == 0:
+        cube = result.trace.cube_pos_world_m[-1]
+        assert np.linalg.norm(cube - trajectory.goals_world_m[0]) < 0.01

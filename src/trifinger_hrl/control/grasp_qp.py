@@ -6,12 +6,15 @@ the grasp matrix ``G = [[I, I, I], [[p_1 − c]×, [p_2 − c]×, [p_3 − c]×]
 The QP is::
 
     minimise    ‖W (G f − w)‖² + ε ‖f‖²     W = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ)
-    subject to  f_i·n_i ≥ f_min                       (press, never pull)
+    subject to  f_i·n_i ≥ f_min,i                     (press, never pull)
                 f_i·n_i ≤ f_max
                 |f_i·t_ik| ≤ μ f_i·n_i,  k = 1, 2     (friction pyramid)
 
 where ``n_i`` is the inward contact normal and ``ℓ`` a lever length (half the cube
-width) that puts torque errors on the scale of force errors. The constraints are always feasible,
+width) that puts torque errors on the scale of force errors. A finger that no other
+finger presses against (``unopposed``: no normal within ``OPPOSED_COS`` of ``−n_i``)
+gets the smaller ``f_min``: whatever it presses must be held by the others' friction,
+which then cannot hold the cube's weight. The constraints are always feasible,
 so the QP always returns forces; ``feasible`` says whether ``G f = w`` was met.
 """
 
@@ -23,6 +26,14 @@ import numpy as np
 import qpsolvers
 
 _FORCE_ROWS = np.hstack([np.eye(3)] * 3)
+OPPOSED_COS = -0.9  # two inward normals this anti-parallel press against each other
+
+
+def unopposed(inward_normals: np.ndarray) -> np.ndarray:
+    """(3,) bool: finger i's normal has no other finger's normal roughly opposite it."""
+    cosines = np.asarray(inward_normals) @ np.asarray(inward_normals).T
+    np.fill_diagonal(cosines, 1.0)
+    return ~(cosines < OPPOSED_COS).any(axis=1)
 
 
 def grasp_matrix(contact_points_world: np.ndarray, cube_center_world: np.ndarray) -> np.ndarray:
@@ -50,6 +61,7 @@ def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class GraspQPConfig:
     friction_coefficient: float = 0.4  # μ used in the pyramid (PyBullet tip–cube μ is 0.5)
     min_normal_force_N: float = 1.0
+    unopposed_min_normal_force_N: float = 0.3  # for a finger nothing presses against
     max_normal_force_N: float = 4.0
     regularisation: float = 1e-9  # ε, picks the smallest forces among exact solutions
     lever_m: float = 0.0325  # ℓ
@@ -77,10 +89,18 @@ class GraspForceQP:
             self._cached_constraints = self.constraints(self._cached_normals)
         return self._cached_constraints
 
+    def min_normal_forces_N(self, inward_normals: np.ndarray) -> np.ndarray:
+        """(3,) the least normal force [N] of each finger (smaller where ``unopposed``)."""
+        cfg = self.config
+        return np.where(
+            unopposed(inward_normals), cfg.unopposed_min_normal_force_N, cfg.min_normal_force_N
+        )
+
     def constraints(self, inward_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Linear inequalities ``A f ≤ b`` of the friction pyramids and normal bounds."""
         cfg = self.config
         rows, bounds = [], []
+        f_min = self.min_normal_forces_N(inward_normals)
         for i, normal in enumerate(inward_normals):
             t1, t2 = _tangents(normal)
             block = np.zeros((6, 9))
@@ -92,7 +112,7 @@ class GraspForceQP:
             block[4, sl] = t2 - cfg.friction_coefficient * normal
             block[5, sl] = -t2 - cfg.friction_coefficient * normal
             rows.append(block)
-            bounds.append([-cfg.min_normal_force_N, cfg.max_normal_force_N, 0, 0, 0, 0])
+            bounds.append([-f_min[i], cfg.max_normal_force_N, 0, 0, 0, 0])
         return np.vstack(rows), np.concatenate(bounds).astype(float)
 
     def solve(
@@ -114,6 +134,6 @@ class GraspForceQP:
         a_ineq, b_ineq = self._constraints_for(inward_normals)
         forces = qpsolvers.solve_qp(hessian, gradient, a_ineq, b_ineq, solver="daqp")
         if forces is None:  # numerical failure: fall back to pure squeezing
-            forces = (inward_normals * self.config.min_normal_force_N).ravel()
+            forces = (inward_normals * self.min_normal_forces_N(inward_normals)[:, None]).ravel()
         residual = float(np.linalg.norm(grasp @ forces - desired_wrench))
         return GraspForces(forces.reshape(3, 3), residual, residual <= self.config.wrench_tolerance)

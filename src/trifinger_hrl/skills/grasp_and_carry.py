@@ -31,7 +31,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeEstimateConfig, CubeStateEstimator
-from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig
+from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, unopposed
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
     task_space_torque,
@@ -75,6 +75,7 @@ class SkillConfig:
     clearance_m: float = 0.025  # pre-contact distance out from the face
     above_m: float = 0.04  # first key point this much above the pre-contact point
     squeeze_depth_m: float = 0.004  # contact target this far inside the face
+    unopposed_squeeze_depth_m: float = 0.001  # … for a finger nothing presses against
     approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
     grasp_s: float = 0.3
     release_s: float = 0.5
@@ -243,7 +244,8 @@ class GraspAndCarry:
         contacts = self.choose_contacts(CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t)))
         world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
         points, outward = contacts.in_world(cube_pos, world_from_cube)
-        touch = points + outward * (cfg.tip_radius_m - cfg.squeeze_depth_m)
+        depth_m = np.where(unopposed(-outward), cfg.unopposed_squeeze_depth_m, cfg.squeeze_depth_m)
+        touch = points + outward * (cfg.tip_radius_m - depth_m)[:, None]
         pre = points + outward * (cfg.tip_radius_m + cfg.clearance_m)
         above = pre + np.array([0.0, 0.0, cfg.above_m])
         legs, start, begin = [], tips, time_s
@@ -311,7 +313,8 @@ class GraspAndCarry:
         if self.phase is not Phase.GRASP:
             return np.zeros((3, 3))
         ramp = min(1.0, (time_s - self.phase_start_s) / self.config.grasp_s)
-        return self._grasp.inward_normals_world * (ramp * self.config.qp.min_normal_force_N)
+        normals = self._grasp.inward_normals_world
+        return normals * (ramp * self.qp.min_normal_forces_N(normals))[:, None]
 
     def _carry_command(self, time_s, q, dq, tips, jacobians, gravity, cube_est) -> JointCommand:
         cfg = self.config
