@@ -2,31 +2,13 @@
 
 import json
 import os
-import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
+from cli_helpers import REPO, assert_bad_input, cli, run
+
 BAD = "[[0, [0, 0, 0.05]], [10, [0.5, 0, 0.05]]]"
-
-
-def run(*args, cwd=REPO):
-    return subprocess.run(list(args), cwd=cwd, capture_output=True, text=True, timeout=600)
-
-
-def cli(*args):
-    return run(str(BIN / "trifinger-hrl"), *args)
-
-
-def assert_bad_input(proc, needle):
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert needle in lines[0]
-    assert "Traceback" not in proc.stderr
 
 
 @pytest.mark.parametrize(

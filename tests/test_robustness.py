@@ -2,13 +2,11 @@
 
 import dataclasses
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_helpers import assert_bad_input, cli
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.analysis import segment_records
 from trifinger_hrl.evaluation.arena_map import ArenaMapError, arena_map, load_episodes
@@ -27,7 +25,6 @@ from trifinger_hrl.evaluation.robustness import (
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.task import parse_trajectory
 
-BIN = Path(sys.executable).parent
 # Two cells, one trajectory, 1500 steps on MuJoCo: a few seconds.
 TINY = RobustnessGrid(
     policy="heuristic",
@@ -41,20 +38,6 @@ TINY_ARGS = (
     "--policy", "heuristic", "--n", "1", "--steps", "1500", "--mass", "1,1.8",
     "--friction", "0.5", "--noise-mm", "4", "--workers", "1",
 )  # fmt: skip
-
-
-def cli(*args):
-    return subprocess.run(
-        [str(BIN / "trifinger-hrl"), *args], capture_output=True, text=True, timeout=300
-    )
-
-
-def assert_bad_input(proc, needle):
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert needle in lines[0]
-    assert "Traceback" not in proc.stderr
 
 
 @pytest.fixture(scope="module")

@@ -149,7 +149,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         )
     except GridError as err:
         raise CliInputError(str(err)) from None
-    load_policy(grid.policy, grid.settings)
     cells = len(grid.cells())
     print(f"robustness: {cells} cells × {grid.n} trajectories, policy '{grid.policy}', "
           f"{grid.backend}, {grid.n_steps} steps")  # fmt: skip

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CARRY = "carry"
-RELEASE = "release"
+from trifinger_hrl.skills.grasp_and_carry import Phase
+
+CARRY = Phase.CARRY.value
+RELEASE = Phase.RELEASE.value
 
 
 @dataclass(frozen=True)
