@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 2; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[all,test]'
 	@touch $(STAMP)
 
 demo: venv
@@ -52,8 +52,8 @@ robustness: venv
 	$(BIN)/trifinger-hrl robustness --n 3 --out robustness
 
 lint: venv
-	$(BIN)/ruff check src tests evaluate_policy.py
-	$(BIN)/ruff format --check src tests evaluate_policy.py
+	$(BIN)/ruff check src tests evaluate_policy.py setup.py
+	$(BIN)/ruff format --check src tests evaluate_policy.py setup.py
 
 clean:
 	rm -rf $(VENV) demo eval bench calibration ablation robustness .pytest_cache .ruff_cache

@@ -44,7 +44,7 @@ def constant(command):
 def test_torque_is_clipped_and_counted():
     layer = SafetyLayer()
     out = layer.command(
-        0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(torque=np.full(9, 2.0)))
+        0, robot_obs(), camera_obs(), constant(JointCommand(torque=np.full(9, 2.0)))
     )
     np.testing.assert_array_equal(out.torque, np.full(9, robot.TORQUE_LIMIT_NM))
     assert layer.counts.command_over_limits == 1
@@ -56,10 +56,10 @@ def test_clipped_torque_is_counted_per_finger():
     torque = np.zeros(9)
     torque[4] = -1.0  # finger 1's middle joint only
     for _ in range(3):
-        out = layer.command(0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(torque)))
+        out = layer.command(0, robot_obs(), camera_obs(), constant(JointCommand(torque)))
     assert out.torque[4] == -robot.TORQUE_LIMIT_NM and layer.counts.command_over_limits == 3
     np.testing.assert_array_equal(layer.torque_clipped_ticks_per_finger, [0, 3, 0])
-    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9))))
+    layer.command(0, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9))))
     np.testing.assert_array_equal(layer.torque_clipped_ticks_per_finger, [0, 3, 0])
 
 
@@ -68,16 +68,16 @@ def test_torque_towards_a_joint_limit_is_removed_near_the_limit():
     q = robot.JOINT_POS_DEFAULT_RAD.copy()
     q[1] = robot.JOINT_POS_HIGH_RAD[1] - 0.005  # inside the soft margin
     out = layer.command(
-        0, 0.0, robot_obs(q), camera_obs(), constant(JointCommand(torque=np.full(9, 0.1)))
+        0, robot_obs(q), camera_obs(), constant(JointCommand(torque=np.full(9, 0.1)))
     )
     assert out.torque[1] == 0.0 and out.torque[0] == pytest.approx(0.1)
     pull_back = layer.command(
-        1, 0.0, robot_obs(q), camera_obs(), constant(JointCommand(torque=-np.full(9, 0.1)))
+        1, robot_obs(q), camera_obs(), constant(JointCommand(torque=-np.full(9, 0.1)))
     )
     assert pull_back.torque[1] == pytest.approx(-0.1)
     assert layer.counts.joint_limit_guard == 1
     targets = layer.command(
-        2, 0.0, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9), np.full(9, 5.0)))
+        2, robot_obs(), camera_obs(), constant(JointCommand(np.zeros(9), np.full(9, 5.0)))
     )
     assert np.all(
         targets.position <= robot.JOINT_POS_HIGH_RAD - SafetyConfig().joint_soft_margin_rad
@@ -89,7 +89,7 @@ def test_damping_above_the_velocity_threshold():
     dq = np.zeros(9)
     dq[4] = 8.0
     out = layer.command(
-        0, 0.0, robot_obs(dq=dq), camera_obs(), constant(JointCommand(torque=np.zeros(9)))
+        0, robot_obs(dq=dq), camera_obs(), constant(JointCommand(torque=np.zeros(9)))
     )
     assert out.torque[4] == pytest.approx(-SafetyConfig().velocity_damping_Nms_per_rad * 8.0)
     assert out.torque[3] == 0.0 and layer.counts.velocity_damping == 1
@@ -145,32 +145,32 @@ def test_nan_observation_and_nan_command_give_a_safe_hold():
     q_nan = robot.JOINT_POS_DEFAULT_RAD.copy()
     q_nan[2] = np.nan
     called = []
-    out = layer.command(0, 0.0, robot_obs(q_nan), camera_obs(), lambda *a: called.append(1))
+    out = layer.command(0, robot_obs(q_nan), camera_obs(), lambda *a: called.append(1))
     assert not called and np.all(out.torque == 0.0) and out.position is None
     bad = JointCommand(torque=np.full(9, np.inf))
-    out = layer.command(1, 0.0, robot_obs(dq=dq), camera_obs(), constant(bad))
+    out = layer.command(1, robot_obs(dq=dq), camera_obs(), constant(bad))
     np.testing.assert_allclose(out.torque, -SafetyConfig().hold_damping_Nms_per_rad * dq)
-    out = layer.command(2, 0.0, robot_obs(dq=dq), camera_obs(), lambda *a: 1 / 0)
+    out = layer.command(2, robot_obs(dq=dq), camera_obs(), lambda *a: 1 / 0)
     np.testing.assert_allclose(out.torque, -SafetyConfig().hold_damping_Nms_per_rad * dq)
     counts = layer.counts
     assert (counts.bad_robot_observation, counts.bad_command, counts.policy_error) == (1, 1, 1)
 
 
 @pytest.mark.parametrize(
-    ("camera", "now_s"),
+    ("camera", "t"),
     [
-        (camera_obs(confidence=0.0), 0.0),
-        (camera_obs(stamp=0.0), 0.6),  # pose older than 0.5 s
-        (camera_obs(position=(np.nan, 0.0, 0.03)), 0.0),
+        (camera_obs(confidence=0.0), 1),
+        (camera_obs(stamp=0.0), 600),  # the same frame for 0.6 s: older than 0.5 s
+        (camera_obs(position=(np.nan, 0.0, 0.03)), 1),
     ],
 )
-def test_lost_tracking_holds_the_joints(camera, now_s):
+def test_lost_tracking_holds_the_joints(camera, t):
     layer = SafetyLayer()
     feed_forward = JointCommand(torque=np.full(9, 0.05))
-    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(feed_forward))
+    layer.command(0, robot_obs(), camera_obs(), constant(feed_forward))
     q_now = robot.JOINT_POS_DEFAULT_RAD + 0.02
     called = []
-    out = layer.command(1, now_s, robot_obs(q_now), camera, lambda *a: called.append(1))
+    out = layer.command(t, robot_obs(q_now), camera, lambda *a: called.append(1))
     assert not called, "no new motion while tracking is lost"
     np.testing.assert_allclose(out.position, q_now)
     np.testing.assert_allclose(out.torque, 0.05)
@@ -180,29 +180,29 @@ def test_lost_tracking_holds_the_joints(camera, now_s):
 def test_a_jumping_pose_is_lost_until_it_is_confirmed():
     layer = SafetyLayer()
     act = constant(JointCommand(torque=np.zeros(9)))
-    layer.command(0, 0.0, robot_obs(), camera_obs((0.0, 0.0, 0.03), 0.0), act)
-    jumped = layer.command(100, 0.1, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.1), act)
+    layer.command(0, robot_obs(), camera_obs((0.0, 0.0, 0.03), 0.0), act)
+    jumped = layer.command(100, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.1), act)
     assert jumped.position is not None and layer.counts.tracking_lost == 1
-    confirmed = layer.command(200, 0.2, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.2), act)
+    confirmed = layer.command(200, robot_obs(), camera_obs((0.2, 0.0, 0.03), 0.2), act)
     assert confirmed.position is None and layer.counts.tracking_lost == 1
-    moving = layer.command(300, 0.3, robot_obs(), camera_obs((0.25, 0.0, 0.03), 0.3), act)
+    moving = layer.command(300, robot_obs(), camera_obs((0.25, 0.0, 0.03), 0.3), act)
     assert moving.position is None  # 5 cm in 0.1 s is within reach
 
 
 def test_slow_tick_repeats_the_last_safe_command():
     layer = SafetyLayer()
     first = JointCommand(torque=np.full(9, 0.01))
-    layer.command(0, 0.0, robot_obs(), camera_obs(), constant(first))
+    layer.command(0, robot_obs(), camera_obs(), constant(first))
 
     def slow(*args):
         time.sleep(0.01)
         return JointCommand(torque=np.full(9, 0.2))
 
-    out = layer.command(1, 0.0, robot_obs(), camera_obs(), slow)
+    out = layer.command(1, robot_obs(), camera_obs(), slow)
     np.testing.assert_allclose(out.torque, 0.01)
     assert layer.counts.slow_tick == 1
     relaxed = SafetyLayer(SIMULATION_SAFETY)
-    np.testing.assert_allclose(relaxed.command(0, 0.0, robot_obs(), camera_obs(), slow).torque, 0.2)
+    np.testing.assert_allclose(relaxed.command(0, robot_obs(), camera_obs(), slow).torque, 0.2)
     assert relaxed.counts.slow_tick == 1
 
 
@@ -330,3 +330,42 @@ def test_full_run_against_standin_robot(tmp_path):
     )
     final_error = np.linalg.norm(data["object_position"][-1] - trajectory.goals_world_m[-1])
     assert final_error < 0.03
+
+
+@pytest.mark.parametrize("camera_clock_offset_s", [3 * 3600.0, -3 * 3600.0])
+def test_pose_age_is_counted_in_robot_steps_not_by_comparing_clocks(camera_clock_offset_s):
+    layer = SafetyLayer()
+    act = constant(JointCommand(torque=np.zeros(9)))
+    for t in range(1000):  # a new 10 Hz frame every 100 steps, on the camera's own clock
+        layer.command(t, robot_obs(), camera_obs(stamp=camera_clock_offset_s + t // 100 / 10), act)
+    assert layer.counts.tracking_lost == 0
+    frozen = camera_obs(stamp=camera_clock_offset_s + 0.9)  # the camera stops at t = 999
+    for t in range(1000, 1600):
+        layer.command(t, robot_obs(), frozen, act)
+    max_age_steps = SafetyConfig().max_pose_age_s / robot.CONTROL_DT_S
+    assert layer.counts.tracking_lost == 1600 - 900 - max_age_steps - 1
+
+
+def test_run_follows_the_robots_time_index_when_it_is_late(tmp_path):
+    """The robot repeats the last action when the user is late; the loop ends on time."""
+    from trifinger_hrl.evaluation.tick_log import load_tick_log
+
+    log = tmp_path / "log.npz"
+    proc = subprocess.run(
+        [str(REPO / "run"), "[[0, [0, 0, 0.06]]]", "--steps", "1000", "--log", str(log)],
+        env=standin_env(
+            TRIFINGER_STANDIN_STATIC="1",
+            TRIFINGER_STANDIN_LATE="100:5,400:30",
+            TRIFINGER_STANDIN_CAMERA_CLOCK_S=str(-3 * 3600.0),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "late ticks: 2 (35 time steps ran on a repeated command)" in proc.stdout
+    assert "stand-in frontend: 965 actions, 0 unsafe" in proc.stdout
+    assert "tracking_lost" not in proc.stdout
+    t = load_tick_log(log)["t"]
+    assert len(t) == 965 and t[-1] == 999
+    np.testing.assert_array_equal(np.flatnonzero(np.diff(t) > 1), [100, 395])

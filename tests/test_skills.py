@@ -40,6 +40,22 @@ def test_estimator_follows_the_fingertips_between_frames():
     )
 
 
+def test_estimator_ignores_frames_tracked_with_low_confidence():
+    tips = np.array([[0.0, 0.04, 0.05], [0.04, 0.0, 0.05], [-0.04, 0.0, 0.05]])
+    cube = tips.mean(axis=0)
+    misdetected = cube + np.array([0.03, 0.0, 0.0])
+    clean, flawed = CubeStateEstimator(), CubeStateEstimator()
+    for t in range(600):
+        stamp = float(t // 100)
+        bad = stamp == 3.0  # the fourth frame is a misdetection
+        frame = misdetected if bad else cube
+        expected = clean.update(t, cube, stamp, tips, held=t > 150)
+        estimate = flawed.update(t, frame, stamp, tips, held=t > 150, confidence=0.3 if bad else 1)
+        np.testing.assert_allclose(estimate, expected, atol=1e-12)
+        assert not (bad and flawed.new_frame)
+    np.testing.assert_allclose(flawed.camera_position, cube)
+
+
 def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
     timing = CarryTiming(anticipation_s=0.14)
     plan = CarryPlan(TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]), timing)

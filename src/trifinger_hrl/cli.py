@@ -14,6 +14,7 @@ from pathlib import Path
 
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.tick_log import InvalidLogError
+from trifinger_hrl.extras import missing_extra_message
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
@@ -23,6 +24,7 @@ from trifinger_hrl.skills.grasp_and_carry import SettingError
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
 
 EXIT_BAD_INPUT = 2
+EXIT_MISSING_EXTRA = 3
 _USER_ERRORS = (
     SettingError,
     TrainingError,
@@ -262,6 +264,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"action log: {args.action_log}")
     final_error = np.linalg.norm(result.trace.cube_pos_world_m[-1] - result.trace.goal_world_m[-1])
     print(f"safety interventions: {result.interventions.summary()}")
+    print(
+        f"late ticks: {result.late_ticks} "
+        f"({result.skipped_steps} time steps ran on a repeated command)"
+    )
     print(f"drops: {result.drops}")
     print(f"final distance to the last goal: {final_error * 1000:.1f} mm")
     if simulated:
@@ -507,6 +513,12 @@ def main(argv: list[str] | None = None) -> int:
     except (*_USER_ERRORS, CliInputError) as err:
         print(f"trifinger-hrl {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except ImportError as err:
+        message = missing_extra_message(err)
+        if message is None:
+            raise
+        print(f"trifinger-hrl {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
     except KeyboardInterrupt:
         print(f"trifinger-hrl {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -7,7 +7,9 @@ is held, it moves rigidly with the fingertips, so::
 
 where the offset ``o`` is re-measured at each new frame against the fingertip
 centroid at the frame's capture step: ``o ← o + α (p_cam − c(t − delay) − o)``.
-When the cube is not held the estimate is the latest camera position.
+When the cube is not held the estimate is the latest camera position. A frame
+whose tracking confidence is below ``min_confidence`` (a misdetection) is not used:
+the estimate goes on from the last good one.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from trifinger_hrl import robot
 @dataclass(frozen=True)
 class CubeEstimateConfig:
     offset_gain: float = 0.5  # α, per camera frame
+    min_confidence: float = 0.5  # frames tracked with less confidence are ignored
     delay_steps: int = robot.CAMERA_DELAY_STEPS
 
 
@@ -32,7 +35,7 @@ class CubeStateEstimator:
         self._offset: np.ndarray | None = None
         self._last_camera_pos: np.ndarray | None = None
         self._last_timestamp: float | None = None
-        self.new_frame = False  # set on ticks where a new camera frame arrived
+        self.new_frame = False  # set on ticks where a new (confident) camera frame arrived
 
     def reset(self) -> None:
         self._offset = None
@@ -46,7 +49,7 @@ class CubeStateEstimator:
 
     @property
     def camera_position(self) -> np.ndarray | None:
-        """Latest (delayed) camera position [m]."""
+        """Latest (delayed) camera position [m] of a confident frame."""
         return self._last_camera_pos
 
     def update(
@@ -56,11 +59,14 @@ class CubeStateEstimator:
         camera_timestamp: float,
         tip_pos_world: np.ndarray,
         held: bool,
+        confidence: float = 1.0,
     ) -> np.ndarray:
         """Estimate of the cube position at step ``t`` [m]."""
         centroid = tip_pos_world.sum(axis=0) / 3.0
         self._history[t % len(self._history)] = centroid
-        self.new_frame = camera_timestamp != self._last_timestamp
+        self.new_frame = camera_timestamp != self._last_timestamp and (
+            confidence >= self.config.min_confidence or self._last_camera_pos is None
+        )
         if self.new_frame:
             self._last_timestamp = camera_timestamp
             self._last_camera_pos = np.array(camera_pos_world, dtype=float)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary
 from trifinger_hrl.task import Trajectory
@@ -166,8 +167,10 @@ def ablation_markdown(rows: list[AblationRow]) -> str:
 
 def write_ablation(rows: list[AblationRow], variants: list[Variant], out_dir: Path) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "ablation.json").write_text(json.dumps([asdict(r) for r in rows], indent=2) + "\n")
-    (out_dir / "ablation.md").write_text(ablation_markdown(rows))
+    write_text_atomic(
+        out_dir / "ablation.json", json.dumps([asdict(r) for r in rows], indent=2) + "\n"
+    )
+    write_text_atomic(out_dir / "ablation.md", ablation_markdown(rows))
     plot_ablation(rows, out_dir / "ablation.png")
     logs = {
         v.label: v.training_log for v in variants if v.training_log and v.training_log.is_file()

@@ -123,8 +123,7 @@ class _TimedLoop:
             camera_obs = platform.get_camera_observation(t)
             middle = time.perf_counter()
             if policy is not None:
-                now_s = platform.get_timestamp_ms(t) / 1000.0
-                command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
+                command = safety.command(t, robot_obs, camera_obs, policy.act)
                 self.action = to_platform_action(platform, command)
             end = time.perf_counter()
             self.platform_s[k] = middle - start

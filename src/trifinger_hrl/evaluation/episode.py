@@ -6,6 +6,13 @@ an observation for step ``t`` exists only once the action for ``t`` is queued.
 Every command passes the ``SafetyLayer``. The per-step cost uses the camera's
 ``filtered_object_pose`` at the ``t`` that ``append_desired_action`` returns,
 exactly as the official replay does.
+
+The loop follows the time index the platform returns, not its own tick count. The
+real robot does not wait: when a command comes late it repeats the previous one and
+the next index jumps. Such ticks are counted (``late_ticks``, ``skipped_steps``), the
+skipped rows of the trace take the pose seen at the jump, and the episode ends at
+its last time index however few ticks that took. In simulation time waits, so
+every tick is one step.
 """
 
 from __future__ import annotations
@@ -70,6 +77,8 @@ class EpisodeResult:
     saturated_fraction_per_finger: tuple[float, float, float]
     #: fraction of ticks on which the safety layer clipped finger i's commanded torque
     clipped_fraction_per_finger: tuple[float, float, float]
+    late_ticks: int = 0  # ticks whose time index jumped (real time only)
+    skipped_steps: int = 0  # time steps the robot ran on a repeated command
 
 
 class EpisodeLoop:
@@ -103,8 +112,11 @@ class EpisodeLoop:
         self.cost = np.zeros(n_steps)
         index = np.searchsorted(trajectory.start_steps, np.arange(n_steps), side="right")
         self.goal_world_m = trajectory.goals_world_m[index - 1]  # active goal per step
-        self.k = 0  # ticks done
+        self.k = 0  # time steps done: the next time index expected
         self.last_t = -1  # time index of the last tick
+        self.ticks = 0  # ticks of this loop (fewer than time steps when it was late)
+        self.late_ticks = 0  # ticks whose time index jumped: the robot did not wait for us
+        self.skipped_steps = 0  # time steps the robot ran on a repeated action
         self.wall_s = 0.0
         self.saturated_ticks_per_finger = np.zeros(robot.N_FINGERS, dtype=int)
         self._action = to_platform_action(platform, JointCommand.hold())
@@ -119,7 +131,7 @@ class EpisodeLoop:
         stop_after_tick: Callable[[], bool] | None = None,
         progress: bool = False,
     ) -> None:
-        """Advance to tick ``stop_k`` (default: the end), or until ``stop_after_tick()``."""
+        """Advance to time step ``stop_k`` (default: the end), or until ``stop_after_tick()``."""
         stop_k = self.n_steps if stop_k is None else min(stop_k, self.n_steps)
         platform, policy, safety = self.platform, self.policy, self.safety
         true_camera = getattr(platform, "get_true_camera_observation", None)
@@ -132,26 +144,31 @@ class EpisodeLoop:
         )
         start, k0 = time.perf_counter(), self.k
         while self.k < stop_k:
-            k = self.k
             t = platform.append_desired_action(self._action)
             robot_obs = platform.get_robot_observation(t)
             camera_obs = platform.get_camera_observation(t)
             scored_obs = camera_obs if true_camera is None else true_camera(t)
-            self.cube_pos_world_m[k] = scored_obs.filtered_object_pose.position
+            last = min(t, self.n_steps - 1)
+            if t > self.k:  # late: the robot ran steps k … t − 1 on our previous action
+                self.late_ticks += 1
+                self.skipped_steps += t - self.k
+            rows = slice(self.k, last + 1)  # those rows get the pose seen now
+            self.cube_pos_world_m[rows] = scored_obs.filtered_object_pose.position
             if self.score:
-                self.cost[k] = step_cost(self._official, t, self.cube_pos_world_m[k])
+                for row in range(self.k, last + 1):
+                    self.cost[row] = step_cost(self._official, row, self.cube_pos_world_m[row])
             saturated = np.abs(robot_obs.torque) >= SATURATED_TORQUE_NM
             self.saturated_ticks_per_finger += saturated.reshape(robot.N_FINGERS, 3).any(axis=1)
+            self.ticks += 1
             command = None
-            if k + 1 < self.n_steps:
-                now_s = platform.get_timestamp_ms(t) / 1000.0
-                command = safety.command(t, now_s, robot_obs, camera_obs, policy.act)
+            if t + 1 < self.n_steps:
+                command = safety.command(t, robot_obs, camera_obs, policy.act)
                 self._action = to_platform_action(platform, command)
             if self.on_tick is not None:
                 self.on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
-            self.k, self.last_t = k + 1, t
-            if (self.k - k0) % 1000 == 0:
-                bar.update(1000)
+            previous, self.k, self.last_t = self.k, last + 1, t
+            if self.k // 1000 > previous // 1000:
+                bar.update(1000 * (self.k // 1000 - previous // 1000))
             if stop_after_tick is not None and stop_after_tick():
                 break
         self.wall_s += time.perf_counter() - start
@@ -166,7 +183,7 @@ class EpisodeLoop:
             goal_world_m=self.goal_world_m[:k],
             cost=self.cost[:k],
         )
-        ticks = max(k, 1)
+        ticks = max(self.ticks, 1)
         return EpisodeResult(
             score=-sum(self.cost[:k].tolist()),  # sequential sum, as the official replay adds
             steps=k,
@@ -182,6 +199,8 @@ class EpisodeLoop:
             clipped_fraction_per_finger=_fractions(
                 self.safety.torque_clipped_ticks_per_finger, ticks
             ),
+            late_ticks=self.late_ticks,
+            skipped_steps=self.skipped_steps,
         )
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
 from trifinger_hrl.evaluation.recovery import RecoveryStats
 
@@ -102,8 +103,8 @@ class EvaluationReport:
         out_dir = Path(out_dir)
         json_path = out_dir / "report.json"
         md_path = out_dir / "report.md"
-        json_path.write_text(json.dumps(asdict(self), indent=2) + "\n")
-        md_path.write_text(self.markdown())
+        write_text_atomic(json_path, json.dumps(asdict(self), indent=2) + "\n")
+        write_text_atomic(md_path, self.markdown())
         return json_path, md_path
 
     def markdown(self) -> str:

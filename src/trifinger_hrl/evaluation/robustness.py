@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_trajectories
 from trifinger_hrl.evaluation.report import EpisodeReport
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
@@ -235,9 +236,9 @@ class RobustnessReport:
         """``robustness.json``, ``robustness.md`` and ``robustness.png`` in ``out_dir``."""
         out_dir = Path(out_dir)
         json_path = out_dir / "robustness.json"
-        json_path.write_text(json.dumps(asdict(self), indent=1) + "\n")
+        write_text_atomic(json_path, json.dumps(asdict(self), indent=1) + "\n")
         md_path = out_dir / "robustness.md"
-        md_path.write_text(robustness_markdown(self))
+        write_text_atomic(md_path, robustness_markdown(self))
         return json_path, md_path, plot_robustness(self, out_dir / "robustness.png")
 
 
@@ -272,7 +273,7 @@ def _finished(job: EpisodeJob) -> EpisodeReport | None:
 
 def _store(job: EpisodeJob, report: EpisodeReport) -> None:
     data = {"job": _job_key(job), "report": asdict(report)}
-    _episode_path(job).write_text(json.dumps(data, indent=1) + "\n")
+    write_text_atomic(_episode_path(job), json.dumps(data, indent=1) + "\n")
 
 
 def grid_jobs(grid: RobustnessGrid, out_dir: Path) -> list[tuple[GridCell, EpisodeJob]]:

@@ -22,16 +22,12 @@ interventions            (N,)    safety interventions so far (cumulative)
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from trifinger_hrl import robot  # noqa: E402
+from trifinger_hrl import robot
+from trifinger_hrl.atomic import atomic_path
 
 LOG_FIELDS = (
     "t",
@@ -97,10 +93,9 @@ class TickLogger:
     def save(self, path: str | Path) -> Path:
         """Write ``path`` (.npz) via a temporary file, so no partial log is left behind."""
         path = Path(path)
-        tmp = path.with_name(path.name + ".tmp.npz")
         arrays = {name: values[: self._n] for name, values in self._arrays.items()}
-        np.savez_compressed(tmp, status_names=np.array(self._status_names), **arrays)
-        os.replace(tmp, path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, status_names=np.array(self._status_names), **arrays)
         return path
 
 
@@ -126,6 +121,8 @@ def load_tick_log(path: str | Path) -> dict[str, np.ndarray]:
 
 def plot_tick_log(log: dict[str, np.ndarray], path: str | Path) -> Path:
     """Joint positions with limits, torques with limits, cube position, status timeline."""
+    import matplotlib.pyplot as plt  # the [viz] extra; the robot only writes logs
+
     time_s = log["t"] * robot.CONTROL_DT_S
     every = max(1, len(time_s) // 6000)
     sl = slice(None, None, every)

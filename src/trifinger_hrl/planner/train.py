@@ -18,21 +18,19 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from trifinger_hrl.atomic import atomic_path, write_text_atomic
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=2))
 
 
 def _append_csv(path: Path, row: dict) -> None:
@@ -82,10 +80,10 @@ class _Checkpoint:
 
     def save(self, model, state: dict) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)
-        model.save(self.dir / "model.tmp.zip")
-        model.save_replay_buffer(self.dir / "replay_buffer.tmp.pkl")
-        os.replace(self.dir / "model.tmp.zip", self.model)
-        os.replace(self.dir / "replay_buffer.tmp.pkl", self.buffer)
+        with atomic_path(self.model, suffix=".zip") as tmp:
+            model.save(tmp)
+        with atomic_path(self.buffer, suffix=".pkl") as tmp:
+            model.save_replay_buffer(tmp)
         _write_json_atomic(self.state, state)
 
 
@@ -217,8 +215,8 @@ def train(options: TrainOptions) -> Path:
             )
             if state["best_score"] is None or score > state["best_score"]:
                 state["best_score"] = score
-                self.model.save(out / "best_model.tmp.zip")
-                os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+                with atomic_path(out / "best_model.zip", suffix=".zip") as tmp:
+                    self.model.save(tmp)
                 _write_json_atomic(
                     out / "best.json", {"step": self.num_timesteps, "official_score": score}
                 )

@@ -4,8 +4,9 @@ Each tick ``SafetyLayer.command`` asks the policy for a command and makes it saf
 
 - a NaN/inf robot observation, a NaN/inf command or an exception in the policy
   gives a safe hold: zero torque plus joint damping ``−k_hold q̇``;
-- lost object tracking (confidence 0, a pose older than ``max_pose_age_s``, a
-  non-finite pose, or a frame that jumped further than the cube can move) gives
+- lost object tracking (confidence 0, a frame unchanged for ``max_pose_age_s``
+  of robot time, a non-finite pose, or a frame that jumped further than the cube
+  can move) gives
   a hold: the joints stay where they were when tracking was lost, with the last
   safe feed-forward torque, and the policy is not asked for new motion;
 - a policy tick slower than ``slow_tick_s`` is counted, and the last safe
@@ -88,24 +89,30 @@ class TrackingMonitor:
 
     def __init__(self, config: SafetyConfig) -> None:
         self.config = config
+        self._max_age_steps = config.max_pose_age_s / robot.CONTROL_DT_S
+        self._frame_seen_t: int | None = None  # time index at which the current frame arrived
         self._accepted_pos: np.ndarray | None = None
         self._accepted_stamp: float | None = None
         self._rejected_pos: np.ndarray | None = None
         self._last_stamp: float | None = None
         self._ok = True
 
-    def ok(self, now_s: float, camera_observation) -> bool:
+    def ok(self, t: int, camera_observation) -> bool:
+        """Whether the pose at time index ``t`` can be used.
+
+        The pose's age is counted in robot time steps since its frame first arrived
+        (its timestamp changed), so it never compares the camera's clock with the
+        robot's: on the robot they are different devices.
+        """
         pose = camera_observation.filtered_object_pose
         stamp = float(camera_observation.cameras[0].timestamp)
-        if pose.confidence <= 0.0 or not now_s - stamp <= self.config.max_pose_age_s:
-            return False  # (also catches a NaN timestamp)
         position = np.asarray(pose.position, dtype=float)
-        if not _finite(position, pose.orientation):
+        if pose.confidence <= 0.0 or not _finite(position, pose.orientation, stamp):
             return False
         if stamp != self._last_stamp:  # a new frame: check it, then trust it until the next
-            self._last_stamp = stamp
+            self._last_stamp, self._frame_seen_t = stamp, t
             self._ok = self._plausible(position, stamp)
-        return self._ok
+        return self._ok and t - self._frame_seen_t <= self._max_age_steps
 
     def _plausible(self, position: np.ndarray, stamp: float) -> bool:
         cfg = self.config
@@ -154,7 +161,7 @@ class SafetyLayer:
         )
 
     def command(
-        self, t: int, now_s: float, robot_observation, camera_observation, act: ActFunction
+        self, t: int, robot_observation, camera_observation, act: ActFunction
     ) -> JointCommand:
         """A safe command for the next tick; never raises."""
         q = np.asarray(robot_observation.position, dtype=float)
@@ -163,7 +170,7 @@ class SafetyLayer:
             self.counts.bad_robot_observation += 1
             return JointCommand(torque=np.zeros(robot.N_JOINTS))
         try:
-            tracking_ok = self.tracking.ok(now_s, camera_observation)
+            tracking_ok = self.tracking.ok(t, camera_observation)
         except (AttributeError, TypeError, ValueError, IndexError):
             tracking_ok = False
         if not tracking_ok:

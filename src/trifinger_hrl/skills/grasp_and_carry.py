@@ -201,7 +201,7 @@ class GraspAndCarry:
         pose = camera_observation.filtered_object_pose
         held = self.phase is Phase.CARRY
         cube_est = self.estimator.update(
-            t, pose.position, camera_observation.cameras[0].timestamp, tips, held
+            t, pose.position, camera_observation.cameras[0].timestamp, tips, held, pose.confidence
         )
         if self.estimator.new_frame:
             self._track_stillness()
@@ -239,7 +239,7 @@ class GraspAndCarry:
 
     def _start_approach(self, t: int, time_s: float, tips: np.ndarray, pose) -> None:
         cfg = self.config
-        cube_pos = np.array(pose.position, dtype=float)
+        cube_pos = self.estimator.camera_position.copy()  # the last confident frame
         yaw = reduced_yaw(np.asarray(pose.orientation, dtype=float))
         contacts = self.choose_contacts(CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t)))
         world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
