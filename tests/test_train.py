@@ -9,10 +9,12 @@ import time
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.planner.learned import InvalidModelError
+from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
@@ -117,6 +119,10 @@ def test_train_on_mujoco_saves_a_loadable_model(tmp_path, trajectory):
         policy, trajectory, make_platform("mujoco"), 500, safety_config=SIMULATION_SAFETY
     )
     assert result.steps == 500
+    # beside it, its actor exported for numpy, choosing the same contacts
+    actor = load_policy(f"sac:{out / 'best_model.npz'}").planner
+    observation = np.zeros(OBS_DIM, np.float32)
+    assert np.max(np.abs(actor(observation) - policy.planner(observation))) < 1e-5
 
 
 def test_train_rejects_bad_input(tmp_path):

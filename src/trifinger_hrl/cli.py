@@ -1,5 +1,5 @@
-"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, train, replay, run,
-plot-log, bench, calibrate, figures.
+"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, train, export-actor,
+replay, run, plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -328,6 +328,23 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_actor(args: argparse.Namespace) -> int:
+    from trifinger_hrl.planner.learned import load_sac_model
+    from trifinger_hrl.planner.numpy_actor import export_actor
+
+    out = Path(args.out) if args.out else Path(args.model).with_suffix(".npz")
+    if out.suffix != ".npz":
+        raise CliInputError(f"--out must end in .npz, got {out}")
+    if not out.parent.is_dir():
+        raise CliInputError(f"folder for the actor does not exist: {out.parent}")
+    actor = export_actor(load_sac_model(args.model))
+    actor.save(out)
+    widths = [weight.shape[0] for weight, _ in actor.hidden_layers]
+    print(f"actor: {actor.observation_dim} → {widths} ({actor.activation}) → {actor.action_dim}")
+    print(f"written: {out} ({out.stat().st_size / 1000:.1f} kB)")
+    return 0
+
+
 def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> None:
     """One flag per dataclass field: ``--name`` (``--x/--no-x`` for booleans)."""
     import dataclasses
@@ -493,6 +510,13 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")
     _add_dataclass_options(tr, TrainOptions)
     tr.set_defaults(func=cmd_train)
+
+    ex = sub.add_parser(
+        "export-actor", help="a SAC model's actor as .npz, for running without torch"
+    )
+    ex.add_argument("model", help="SB3 SAC model (.zip), e.g. a train output's best_model.zip")
+    ex.add_argument("--out", help="actor file (default: the model's path with .npz)")
+    ex.set_defaults(func=cmd_export_actor)
 
     figures = sub.add_parser("figures", help="quintic and contact-space figures")
     figures.add_argument("--out", default="figures", help="output folder (default figures/)")

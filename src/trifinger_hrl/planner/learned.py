@@ -5,7 +5,8 @@ takes the contacts of every new grasp from a 6-number action. A *decision* is
 due at the start of the episode, when the goal changes and after every drop;
 the latest action is the one the next grasp uses. The planner is either
 
-- an SB3 model (``planner`` callable), queried at the tick a decision is due, or
+- a ``planner`` callable, queried at the tick a decision is due: the SAC actor exported
+  to numpy (``numpy_actor``; the shipped models run so, without torch) or an SB3 model, or
 - the training environment, which stops the episode there and calls
   ``set_action`` (``HighLevelEnv``).
 
@@ -35,6 +36,7 @@ from trifinger_hrl.skills.grasp_and_carry import CubeView, Phase, SkillConfig
 
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+# the SB3 checkpoints; each ships with its actor exported beside it as ``<stem>.npz``
 SHIPPED_MODELS = {
     "sac": "sac_tp_cp_dr.zip",
     "sac-nodr": "sac_tp_cp.zip",
@@ -132,9 +134,26 @@ def load_sac_model(path: str | Path):
     return model
 
 
+def load_planner(path: str | Path) -> Planner:
+    """The deterministic planner saved at ``path``: an exported ``.npz`` actor (read with
+    numpy, no torch) or else an SB3 SAC checkpoint.
+
+    Raises:
+        InvalidModelError: for a missing, corrupt or mismatching file.
+    """
+    path = Path(path)
+    if path.suffix == ".npz":
+        from trifinger_hrl.planner.numpy_actor import NumpyActor  # it imports this module
+
+        return NumpyActor.load(path)
+    return sb3_planner(load_sac_model(path))
+
+
 def learned_policy(
     name: str, model_path: str | Path | None = None, config=None
 ) -> ContactPlannerPolicy:
-    """A ``ContactPlannerPolicy`` driven by a SAC model (shipped one for ``name`` by default)."""
-    path = Path(model_path) if model_path is not None else MODEL_DIR / SHIPPED_MODELS[name]
-    return ContactPlannerPolicy(sb3_planner(load_sac_model(path)), config, name=name)
+    """A ``ContactPlannerPolicy`` driven by a SAC planner: the one at ``model_path``, else
+    the shipped actor of ``name`` (its ``.npz``, so torch is not imported)."""
+    if model_path is None:
+        model_path = (MODEL_DIR / SHIPPED_MODELS[name]).with_suffix(".npz")
+    return ContactPlannerPolicy(load_planner(model_path), config, name=name)

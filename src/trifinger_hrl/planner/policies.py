@@ -92,7 +92,7 @@ _FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
     "hold": _hold,
     "heuristic-position": _heuristic("position"),
     "heuristic-force": _heuristic("force"),
-    "sac": _learned("sac"),  # TP+CP+DR, shipped in trifinger_hrl/models
+    "sac": _learned("sac"),  # TP+CP+DR, shipped in trifinger_hrl/models (run as .npz)
     "sac-nodr": _learned("sac-nodr"),  # TP+CP (no randomization), shipped too
     "sac-mujoco": _learned("sac-mujoco"),  # TP+CP+DR trained on MuJoCo, shipped too
 }
@@ -115,8 +115,9 @@ def resolve_policy_name(name: str) -> str:
 def load_policy(name: str = "default", settings: Sequence[str] = ()) -> Policy:
     """Create a fresh policy by name, optionally with ``"name=value"`` skill settings.
 
-    ``"sac:PATH"`` loads the SAC planner saved at ``PATH`` (e.g. a ``train`` output's
-    ``best_model.zip``) instead of the shipped one.
+    ``"sac:PATH"`` loads the SAC planner saved at ``PATH`` instead of the shipped one:
+    an exported actor ``.npz`` (numpy only) or an SB3 model, e.g. a ``train`` output's
+    ``best_model.npz`` or ``best_model.zip``.
 
     Raises:
         UnknownPolicyError: for an unknown name; the message lists the known ones.

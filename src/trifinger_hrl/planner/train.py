@@ -4,6 +4,7 @@ Output folder::
 
     OUT/checkpoint/model.zip, replay_buffer.pkl, state.json   (written after every step)
     OUT/best_model.zip, OUT/best.json                         (best periodic evaluation)
+    OUT/best_model.npz    its actor for numpy (``numpy_actor``), as ``sac:PATH`` takes it
     OUT/episodes.csv      one row per training episode (paper reward, official score, drops)
     OUT/evaluations.csv   one row per periodic evaluation
     OUT/logs/session_N/   SB3's CSV and tensorboard logs of the N-th (resumed) session
@@ -26,6 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.planner.numpy_actor import export_actor
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
 
 
@@ -68,6 +70,13 @@ def evaluate_planner(model, config: PlannerEnvConfig, seeds: list[int]) -> list[
             observation, _, done, _, info = env.step(action)
         scores.append(info["episode_score"])
     return scores
+
+
+def _save_best(model, out: Path) -> None:
+    """``best_model.zip`` and its exported actor ``best_model.npz``, each replaced atomically."""
+    model.save(out / "best_model.tmp.zip")
+    os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+    export_actor(model).save(out / "best_model.npz")
 
 
 class _Checkpoint:
@@ -217,8 +226,7 @@ def train(options: TrainOptions) -> Path:
             )
             if state["best_score"] is None or score > state["best_score"]:
                 state["best_score"] = score
-                self.model.save(out / "best_model.tmp.zip")
-                os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+                _save_best(self.model, out)
                 _write_json_atomic(
                     out / "best.json", {"step": self.num_timesteps, "official_score": score}
                 )
@@ -236,5 +244,5 @@ def train(options: TrainOptions) -> Path:
         raise
     env.close()
     if not (out / "best_model.zip").exists():  # no evaluation fell inside the budget
-        model.save(out / "best_model.zip")
+        _save_best(model, out)
     return out / "best_model.zip"
