@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate train train-mujoco ablation robustness lint clean
+.PHONY: venv demo test eval bench calibrate train train-mujoco ablation robustness standin lint clean
 
 venv: $(STAMP)
 
@@ -51,9 +51,13 @@ ablation: venv
 robustness: venv
 	$(BIN)/trifinger-hrl robustness --n 3 --out robustness
 
+# ./run against the stand-in robot (tests/standin): clean, each real-robot flaw alone, all four.
+standin: venv
+	$(BIN)/python tests/standin/run_flaws.py --out standin_flaws
+
 lint: venv
 	$(BIN)/ruff check src tests evaluate_policy.py setup.py
 	$(BIN)/ruff format --check src tests evaluate_policy.py setup.py
 
 clean:
-	rm -rf $(VENV) demo eval bench calibration ablation robustness .pytest_cache .ruff_cache
+	rm -rf $(VENV) demo eval bench calibration ablation robustness standin_flaws .pytest_cache .ruff_cache

@@ -13,11 +13,12 @@ from pathlib import Path
 
 import pytest
 
+from trifinger_hrl.extras import EXTRA_OF_MODULE
+
 REPO = Path(__file__).resolve().parents[1]
 STANDIN = Path(__file__).resolve().parent / "standin"
 OLDEST = "3.10"
-EXTRAS_ONLY = ("torch", "stable_baselines3", "pybullet", "trifinger_simulation", "mujoco")
-EXTRAS_ONLY += ("matplotlib", "gymnasium", "imageio", "tensorboard")
+EXTRAS_ONLY = tuple(EXTRA_OF_MODULE)  # none of them may be installed by the core
 
 
 def _interpreter(version: str) -> str | None:

@@ -13,12 +13,15 @@ import pytest
 import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.episode import run_episode
+from trifinger_hrl.extras import EXTRA_OF_MODULE
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig, SafetyLayer
 from trifinger_hrl.task import parse_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 STANDIN = Path(__file__).resolve().parent / "standin"
+#: what the robot's loop must never import: the [sim], [train] and [viz] extras
+EXTRAS_ONLY = tuple(EXTRA_OF_MODULE)
 TRAJECTORY = parse_trajectory([[0, [0.0, 0.0, 0.07]], [6000, [0.04, 0.02, 0.06]]])
 
 
@@ -274,20 +277,21 @@ def standin_env(**extra):
 
 
 @pytest.mark.parametrize("policy", ["default", "heuristic"])
-def test_real_backend_loads_no_simulator_code(tmp_path, policy):
+def test_real_backend_imports_none_of_the_extras(tmp_path, policy):
     script = f"""
 import sys
+BLOCKED = {EXTRAS_ONLY!r}
 class Block:
     def find_spec(self, name, path=None, target=None):
-        if name.split('.')[0] in ('pybullet', 'trifinger_simulation'):
+        if name.split('.')[0] in BLOCKED:
             raise ImportError('blocked: ' + name)
 sys.meta_path.insert(0, Block())
 from trifinger_hrl.cli import main
 log = r'{tmp_path / "log.npz"}'
 code = main(['run', '[[0, [0, 0, 0.06]]]', '--steps', '300', '--log', log, '--policy', '{policy}'])
 assert code == 0, code
-assert 'pybullet' not in sys.modules and 'trifinger_simulation' not in sys.modules
-print('no simulator')
+assert not [m for m in sys.modules if m.split('.')[0] in BLOCKED], 'an extra was imported'
+print('core only')
 """
     proc = subprocess.run(
         [sys.executable, "-c", script],
@@ -297,7 +301,7 @@ print('no simulator')
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "no simulator" in proc.stdout and (tmp_path / "log.npz").is_file()
+    assert "core only" in proc.stdout and (tmp_path / "log.npz").is_file()
 
 
 @pytest.mark.slow
