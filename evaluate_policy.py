@@ -28,7 +28,7 @@ except ImportError:
     raise
 
 from trifinger_hrl import load_policy, make_platform  # noqa: E402
-from trifinger_hrl.evaluation.episode import run_episode  # noqa: E402
+from trifinger_hrl.runtime.episode import run_episode  # noqa: E402
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY  # noqa: E402
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory  # noqa: E402
 

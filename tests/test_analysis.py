@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from trifinger_hrl.evaluation.analysis import cost_breakdown
-from trifinger_hrl.evaluation.episode import EpisodeTrace
 from trifinger_hrl.official import mct
+from trifinger_hrl.runtime.episode import EpisodeTrace
 from trifinger_hrl.task import parse_trajectory
 
 

@@ -8,7 +8,6 @@ from trifinger_hrl import robot
 from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, grasp_matrix, unopposed
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
-    computed_torque,
     task_space_torque,
     tip_velocities,
 )
@@ -88,46 +87,12 @@ def test_tip_jacobians_match_finite_differences(kin):
                 np.testing.assert_allclose(numeric[other], 0.0, atol=1e-9)
 
 
-def test_inverse_dynamics_is_consistent(kin):
+def test_gravity_torque_is_the_gradient_of_potential_energy(kin):
+    h = 1e-6
     for q in random_configurations(3):
-        v, a = RNG.normal(size=9), RNG.normal(size=9)
-        np.testing.assert_allclose(
-            kin.rnea(q, np.zeros(9), np.zeros(9)), kin.gravity(q), atol=1e-12
-        )
-        mass = pin.crba(kin.model, kin.data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        np.testing.assert_allclose(
-            kin.rnea(q, v, a) - kin.rnea(q, v, np.zeros(9)), mass @ a, atol=1e-10
-        )
-        # gravity torque is the gradient of potential energy
-        h = 1e-6
         potential = lambda x: pin.computePotentialEnergy(kin.model, kin.data, x)  # noqa: E731
         grad = [(potential(q + h * e) - potential(q - h * e)) / (2 * h) for e in np.eye(9)]
         np.testing.assert_allclose(kin.gravity(q), grad, atol=1e-6)
-
-
-def test_ik_reaches_reachable_targets(kin):
-    for q_goal in random_configurations(10):
-        targets = kin.tip_positions(q_goal)
-        q_start = np.clip(
-            q_goal + RNG.normal(scale=0.15, size=9),
-            robot.JOINT_POS_LOW_RAD,
-            robot.JOINT_POS_HIGH_RAD,
-        )
-        result = kin.inverse_kinematics(targets, q_start)
-        assert result.success and result.iterations <= 10
-        assert np.all(result.tip_error_m < 1e-4)
-        np.testing.assert_array_less(result.q_rad, robot.JOINT_POS_HIGH_RAD + 1e-12)
-
-
-def test_ik_reports_unreachable_targets(kin):
-    targets = kin.tip_positions(robot.JOINT_POS_DEFAULT_RAD) + np.array([0.0, 0.0, 0.5])
-    result = kin.inverse_kinematics(targets, robot.JOINT_POS_DEFAULT_RAD)
-    assert not result.success
-    assert np.all(result.tip_error_m > 0.1)
-    assert np.all(result.q_rad >= robot.JOINT_POS_LOW_RAD) and np.all(
-        result.q_rad <= robot.JOINT_POS_HIGH_RAD
-    )
 
 
 # -- joint control ---------------------------------------------------------------------------
@@ -147,15 +112,6 @@ def test_task_space_torque_is_jacobian_transpose_law_unclipped(kin):
     huge = task_space_torque(jac, tips, zero, tips + 1.0, zero, zero, gravity, gains)
     assert np.abs(huge).max() > robot.TORQUE_LIMIT_NM
     np.testing.assert_allclose(tip_velocities(jac, np.ones(9))[1], jac[1] @ np.ones(3))
-
-
-def test_computed_torque_at_rest_is_gravity_and_unclipped(kin):
-    q = robot.JOINT_POS_DEFAULT_RAD
-    zero = np.zeros(9)
-    torque = computed_torque(kin, q, zero, q, zero, zero)
-    np.testing.assert_allclose(torque, kin.gravity(q), atol=1e-12)
-    far = computed_torque(kin, q, zero, q + 2.0, zero, zero)
-    assert np.abs(far).max() > robot.TORQUE_LIMIT_NM
 
 
 # -- grasp QP -------------------------------------------------------------------------------

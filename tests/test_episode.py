@@ -7,11 +7,11 @@ import pytest
 
 import trifinger_hrl
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.official import mct
 from trifinger_hrl.planner.policies import UnknownPolicyError
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import run_episode
 
 STEPS = 2000
 

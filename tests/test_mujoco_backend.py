@@ -7,7 +7,6 @@ import pytest
 
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation import calibration
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.official import TriFingerPlatform, move_cube
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform import make_platform
@@ -15,6 +14,7 @@ from trifinger_hrl.platform.mujoco_model import MujocoPhysics
 from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
 from trifinger_hrl.platform.randomized import NOMINAL, DynamicsSample, make_randomized_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import run_episode
 
 BACKENDS = ("sim", "mujoco")  # make_platform kinds: PyBullet, MuJoCo
 

@@ -5,7 +5,6 @@ import pytest
 from stable_baselines3.common.env_checker import check_env
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.planner.contact_space import ACTION_DIM, USABLE_FRACTION
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.learned import LEARNED_ACTION_SCALE, ContactPlannerPolicy
@@ -13,6 +12,7 @@ from trifinger_hrl.planner.observation import OBS_DIM, cube_tilt, planner_observ
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward
 
 SHORT = PlannerEnvConfig(n_steps=1500)

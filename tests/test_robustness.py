@@ -10,7 +10,6 @@ from cli_helpers import assert_bad_input, cli
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.analysis import segment_records
 from trifinger_hrl.evaluation.arena_map import ArenaMapError, arena_map, load_episodes
-from trifinger_hrl.evaluation.episode import EpisodeTrace
 from trifinger_hrl.evaluation.evaluate import make_episode_platform
 from trifinger_hrl.evaluation.robustness import (
     FRICTION_SCALES,
@@ -23,6 +22,7 @@ from trifinger_hrl.evaluation.robustness import (
     run_robustness,
 )
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.runtime.episode import EpisodeTrace
 from trifinger_hrl.task import parse_trajectory
 
 # Two cells, one trajectory, 1500 steps on MuJoCo: a few seconds.

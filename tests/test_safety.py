@@ -12,10 +12,10 @@ import pytest
 
 import trifinger_hrl
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.extras import EXTRA_OF_MODULE
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig, SafetyLayer
+from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import parse_trajectory
 
 REPO = Path(__file__).resolve().parents[1]

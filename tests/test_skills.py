@@ -6,8 +6,8 @@ import pytest
 import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeStateEstimator
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming, segment_duration_s
 from trifinger_hrl.skills.grasp_and_carry import Phase, SkillConfig
 from trifinger_hrl.task import parse_trajectory
@@ -154,10 +154,7 @@ class _RobotObservation:
 
 def _approach_again_after_release_s(noise_m: float) -> float:
     """Scripted: a released cube at rest, 10 Hz frames with ``noise_m`` σ; time to re-approach."""
-    from trifinger_hrl.planner.heuristic import heuristic_contacts
-    from trifinger_hrl.skills.grasp_and_carry import GraspAndCarry
-
-    skills = GraspAndCarry(heuristic_contacts)
+    skills = trifinger_hrl.load_policy("heuristic").skills  # TP contacts
     skills.reset(TRAJECTORY)
     rng = np.random.default_rng(0)
     frame = robot.INITIAL_CUBE_POS_WORLD

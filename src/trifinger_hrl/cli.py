@@ -46,10 +46,10 @@ def _check_steps(args: argparse.Namespace) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.episode import run_episode
     from trifinger_hrl.evaluation.plots import plot_tracking
     from trifinger_hrl.evaluation.video import VideoRecorder
     from trifinger_hrl.platform.factory import make_platform
+    from trifinger_hrl.runtime.episode import run_episode
     from trifinger_hrl.task import sample_trajectory
 
     _check_steps(args)
@@ -232,9 +232,9 @@ def _run_trajectory(argument: str | None):
 def cmd_run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from trifinger_hrl.evaluation.episode import run_episode
     from trifinger_hrl.evaluation.tick_log import TickLogger
     from trifinger_hrl.platform.factory import make_platform
+    from trifinger_hrl.runtime.episode import run_episode
 
     _check_steps(args)
     trajectory = _run_trajectory(args.trajectory)

@@ -27,7 +27,7 @@ REPO = STANDIN.parents[1]
 sys.path.insert(0, str(STANDIN))
 from robot_fingers import FLAWS  # noqa: E402
 
-from trifinger_hrl.task import sample_trajectory, step_cost  # noqa: E402
+from trifinger_hrl.task import episode_score, sample_trajectory  # noqa: E402
 
 CASES = {"clean": "", **{flaw: flaw for flaw in FLAWS}, "all four": ",".join(FLAWS)}
 
@@ -65,7 +65,6 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     trajectory = sample_trajectory(args.seed)
-    official = trajectory.to_official()
     with ThreadPoolExecutor(args.workers) as pool:
         futures = {
             name: pool.submit(
@@ -76,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = []
         for name, future in futures.items():
             drops, interventions, positions = future.result()
-            score = -sum(step_cost(official, t, p) for t, p in enumerate(positions))
+            score = episode_score(trajectory, positions)
             rows.append(
                 {"case": name, "score": score, "drops": drops, "interventions": interventions}
             )

@@ -16,8 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trifinger_hrl.control.kinematics import TriFingerKinematics
-
 
 @dataclass(frozen=True)
 class TipImpedanceGains:
@@ -47,18 +45,3 @@ def task_space_torque(
         + tip_force_ff_N
     )
     return np.einsum("fij,fi->fj", jacobians, force).ravel() + gravity_Nm
-
-
-def computed_torque(
-    kinematics: TriFingerKinematics,
-    q_rad: np.ndarray,
-    dq_radps: np.ndarray,
-    q_ref_rad: np.ndarray,
-    dq_ref_radps: np.ndarray,
-    ddq_ref_radps2: np.ndarray,
-    kp_per_s2: float = 400.0,
-    kd_per_s: float = 40.0,
-) -> np.ndarray:
-    """Joint-space computed torque [N·m] (9,)."""
-    ddq = ddq_ref_radps2 + kp_per_s2 * (q_ref_rad - q_rad) + kd_per_s * (dq_ref_radps - dq_radps)
-    return kinematics.rnea(q_rad, dq_radps, ddq)

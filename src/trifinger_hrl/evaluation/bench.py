@@ -10,16 +10,15 @@ way, their loops taking turns.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
-from trifinger_hrl.planner.policies import load_policy
-from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.planner.policies import HoldPolicy, load_policy
 from trifinger_hrl.platform.factory import SIM_BACKENDS, make_platform
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import EpisodeLoop, TickTimer
 from trifinger_hrl.task import Trajectory
 
 TURN_TICKS = 1000  # loops timed side by side take turns this often
@@ -94,41 +93,34 @@ class BackendThroughput:
 
 
 class _TimedLoop:
-    """One platform's episode, timed tick by tick, advanced in chunks (so loops can take turns).
-
-    ``platform_s[k]``: ``append_desired_action`` plus reading the observations;
-    ``control_s[k]``: the safety layer around ``policy.act`` plus ``to_platform_action``
-    (nothing without a policy: the platform then holds still).
-    """
+    """One platform's episode loop (``EpisodeLoop``) with its ``TickTimer``, advanced in
+    chunks so that loops can take turns; without a policy the platform holds still."""
 
     def __init__(
         self, kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
     ) -> None:
-        self.platform = make_platform(kind)
-        self.policy = None if policy_name is None else load_policy(policy_name)
-        if self.policy is not None:
-            self.policy.reset(trajectory)
-        self.safety = SafetyLayer(SIMULATION_SAFETY)
-        self.action = to_platform_action(self.platform, JointCommand.hold())
-        self.platform_s = np.empty(ticks)
-        self.control_s = np.empty(ticks)
-        self.done = 0
+        policy = HoldPolicy() if policy_name is None else load_policy(policy_name)
+        self.timer = TickTimer(ticks)
+        self.loop = EpisodeLoop(
+            policy,
+            trajectory,
+            make_platform(kind),
+            ticks + 1,  # the last step of an episode sends no command: time one more
+            safety_config=SIMULATION_SAFETY,
+            score=False,
+            timer=self.timer,
+        )
+
+    @property
+    def platform_s(self) -> np.ndarray:
+        return self.timer.platform_s
+
+    @property
+    def control_s(self) -> np.ndarray:
+        return self.timer.control_s
 
     def advance(self, ticks: int) -> None:
-        platform, policy, safety = self.platform, self.policy, self.safety
-        for k in range(self.done, self.done + ticks):
-            start = time.perf_counter()
-            t = platform.append_desired_action(self.action)
-            robot_obs = platform.get_robot_observation(t)
-            camera_obs = platform.get_camera_observation(t)
-            middle = time.perf_counter()
-            if policy is not None:
-                command = safety.command(t, robot_obs, camera_obs, policy.act)
-                self.action = to_platform_action(platform, command)
-            end = time.perf_counter()
-            self.platform_s[k] = middle - start
-            self.control_s[k] = end - middle
-        self.done += ticks
+        self.loop.run(stop_k=self.loop.k + ticks)
 
 
 def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> None:

@@ -134,9 +134,9 @@ def heuristic_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
     from scipy.spatial.transform import Rotation
 
     from trifinger_hrl.control.kinematics import TriFingerKinematics
-    from trifinger_hrl.evaluation.episode import EpisodeLoop
     from trifinger_hrl.planner.policies import load_policy
     from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+    from trifinger_hrl.runtime.episode import EpisodeLoop
     from trifinger_hrl.task import sample_trajectory
 
     platform = make_platform(kind)

@@ -22,8 +22,8 @@ from tqdm import tqdm
 
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.analysis import cost_breakdown, segment_records
-from trifinger_hrl.evaluation.episode import run_episode
 from trifinger_hrl.evaluation.plots import plot_tracking
+from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
@@ -34,6 +34,7 @@ from trifinger_hrl.platform.randomized import (
     make_randomized_platform,
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
 
 
@@ -108,6 +109,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     replay = None
     if job.replay:
         replay = replay_log(log_path, trajectory)
+    recovery = recovery_stats(result.phase_changes, result.steps * robot.CONTROL_DT_S)
     return EpisodeReport(
         index=job.index,
         seed=job.seed,
@@ -124,8 +126,8 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         cost=cost_breakdown(result.trace, trajectory),
         action_log=log_path.name if job.keep_action_log else "",
         plot=plot_path.name,
-        segments=segment_records(result.trace, trajectory, result.recovery.drop_s),
-        recovery=result.recovery,
+        segments=segment_records(result.trace, trajectory, recovery.drop_s),
+        recovery=recovery,
         saturated_fraction_per_finger=result.saturated_fraction_per_finger,
         clipped_fraction_per_finger=result.clipped_fraction_per_finger,
     )

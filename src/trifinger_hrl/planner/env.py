@@ -22,13 +22,13 @@ import gymnasium as gym
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.episode import EpisodeLoop
 from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.platform.factory import check_backend
 from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, make_randomized_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.episode import EpisodeLoop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 from trifinger_hrl.task import paper_reward, sample_trajectory
 

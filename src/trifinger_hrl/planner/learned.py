@@ -1,9 +1,10 @@
-"""Learned contacts (the paper's TP+CP and TP+CP+DR): a planner over the same skills.
+"""The skill policy: ``GraspAndCarry`` with fixed (TP) or learned (TP+CP, TP+CP+DR) contacts.
 
-``ContactPlannerPolicy`` runs ``GraspAndCarry`` like the heuristic policy but
-takes the contacts of every new grasp from a 6-number action. A *decision* is
-due at the start of the episode, when the goal changes and after every drop;
-the latest action is the one the next grasp uses. The planner is either
+``ContactPlannerPolicy`` runs ``GraspAndCarry`` and takes the contacts of every new
+grasp from a 6-number action. A *decision* is due at the start of the episode, when
+the goal changes and after every drop; the latest action is the one the next grasp
+uses. With no planner the action stays at zero, which is the paper's TP: every finger
+at the centre of its home face (the ``heuristic`` policies). The planner is either
 
 - a ``planner`` callable, queried at the tick a decision is due: the SAC actor exported
   to numpy (``numpy_actor``; the shipped models run so, without torch) or an SB3 model, or
@@ -33,11 +34,11 @@ from trifinger_hrl.planner.contact_space import (
     LEARNED_ACTION_SCALE,
     contacts_from_action,
 )
-from trifinger_hrl.planner.heuristic import SkillPolicy
 from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.skills.grasp_and_carry import CubeView, Phase, SkillConfig
+from trifinger_hrl.runtime.policy import Policy
+from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, Phase, SkillConfig
 
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -49,23 +50,37 @@ SHIPPED_MODELS = {
 }
 
 
-class ContactPlannerPolicy(SkillPolicy):
+class ContactPlannerPolicy(Policy):
     name = "planner"
 
     def __init__(
         self, planner: Planner | None = None, config: SkillConfig | None = None, name: str = ""
     ) -> None:
-        super().__init__(self._choose_contacts, config)
+        super().__init__()
+        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig())
         self.planner = planner
         self.name = name or self.name
         self.action = np.zeros(ACTION_DIM)
 
     def reset(self, trajectory) -> None:
         super().reset(trajectory)
+        self.skills.reset(self.trajectory)
         self.action = np.zeros(ACTION_DIM)
         self.decision_due = True
         self._drops_seen = 0
         self._goal_seen = 0
+
+    @property
+    def status(self) -> str:
+        return self.skills.phase.value
+
+    @property
+    def drops(self) -> int:
+        return self.skills.drops
+
+    @property
+    def phase_changes(self) -> list[tuple[float, str]]:
+        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes]
 
     @property
     def held(self) -> bool:

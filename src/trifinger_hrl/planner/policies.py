@@ -1,65 +1,22 @@
-"""Policies behind the public ``load_policy`` name registry.
+"""The policy registry behind the public ``load_policy``: every policy by name.
 
-A policy turns, every 1 kHz tick, the platform's observations into a
-``JointCommand``. It never steps the platform: the runner owns the loop.
+A policy (``runtime.policy.Policy``) turns, every 1 kHz tick, the platform's
+observations into a ``JointCommand``; the runner owns the loop.
 """
 
 from __future__ import annotations
 
-import abc
 from collections.abc import Callable, Sequence
 
-from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.task import Trajectory, TrajectorySource, load_trajectory
+from trifinger_hrl.planner.learned import ContactPlannerPolicy, learned_policy
+from trifinger_hrl.runtime.policy import HoldPolicy, Policy
+from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+
+__all__ = ["HoldPolicy", "Policy", "UnknownPolicyError", "known_policies", "load_policy"]
 
 
 class UnknownPolicyError(ValueError):
     """``load_policy`` was given a name it does not know."""
-
-
-class Policy(abc.ABC):
-    """Base class: ``reset`` once per episode, then ``act`` every tick."""
-
-    name: str = "policy"
-
-    def __init__(self) -> None:
-        self.trajectory: Trajectory | None = None
-
-    def reset(self, trajectory: TrajectorySource) -> None:
-        """Start an episode on ``trajectory``: anything ``load_trajectory`` takes.
-
-        That is a ``Trajectory``, ``[(t, [x, y, z]), ...]`` (also ``mct.sample_goal()``'s
-        numpy form), ``{"goal": [...]}``, JSON text or a file path.
-        """
-        self.trajectory = load_trajectory(trajectory)
-
-    @property
-    def status(self) -> str:
-        """A short word for what the policy is doing now (logged every tick)."""
-        return self.name
-
-    @property
-    def drops(self) -> int:
-        """How often the cube was dropped (or a contact lost) in this episode."""
-        return 0
-
-    @property
-    def phase_changes(self) -> list[tuple[float, str]]:
-        """``(time [s], phase)`` at every change of what the policy does; empty if it has none."""
-        return []
-
-    @abc.abstractmethod
-    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
-        """Command for the next tick, from the observations of step ``t``."""
-
-
-class HoldPolicy(Policy):
-    """Keeps every joint at the default position: the do-nothing baseline."""
-
-    name = "hold"
-
-    def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
-        return JointCommand.hold()
 
 
 def _hold(settings: Sequence[str]) -> Policy:
@@ -69,20 +26,17 @@ def _hold(settings: Sequence[str]) -> Policy:
 
 
 def _heuristic(carry_mode: str) -> Callable[[Sequence[str]], Policy]:
-    def make(settings: Sequence[str]) -> Policy:
-        from trifinger_hrl.planner.heuristic import HeuristicPolicy
-        from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+    """TP: the skill policy without a planner (fixed contacts at the face centres)."""
 
-        return HeuristicPolicy(SkillConfig(carry_mode=carry_mode).with_settings(settings))
+    def make(settings: Sequence[str]) -> Policy:
+        config = SkillConfig(carry_mode=carry_mode).with_settings(settings)
+        return ContactPlannerPolicy(None, config, name="heuristic")
 
     return make
 
 
 def _learned(name: str, model_path: str | None = None) -> Callable[[Sequence[str]], Policy]:
     def make(settings: Sequence[str]) -> Policy:
-        from trifinger_hrl.planner.learned import learned_policy
-        from trifinger_hrl.skills.grasp_and_carry import SkillConfig
-
         return learned_policy(name, model_path, config=SkillConfig().with_settings(settings))
 
     return make

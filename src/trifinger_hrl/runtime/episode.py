@@ -25,10 +25,9 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.recovery import RecoveryStats, recovery_stats
-from trifinger_hrl.planner.policies import Policy
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.safety import InterventionCounts, SafetyConfig, SafetyLayer
+from trifinger_hrl.runtime.policy import Policy
 from trifinger_hrl.task import Trajectory, step_cost
 
 
@@ -48,6 +47,23 @@ class Tick:
 TickHook = Callable[[Tick], None]
 #: an applied joint torque at least this large counts as saturated [N·m]
 SATURATED_TORQUE_NM = 0.99 * robot.TORQUE_LIMIT_NM
+
+
+class TickTimer:
+    """Per-tick ``perf_counter`` times of the loop's two halves (``bench`` reads them).
+
+    ``platform_s``: ``append_desired_action`` plus reading the observations;
+    ``control_s``: the safety layer around ``policy.act`` plus ``to_platform_action``.
+    """
+
+    def __init__(self, n_ticks: int) -> None:
+        self.platform_s = np.zeros(n_ticks)
+        self.control_s = np.zeros(n_ticks)
+        self.n = 0
+
+    def add(self, platform_s: float, control_s: float) -> None:
+        self.platform_s[self.n], self.control_s[self.n] = platform_s, control_s
+        self.n += 1
 
 
 @dataclass(frozen=True)
@@ -72,7 +88,8 @@ class EpisodeResult:
     drops: int  # cube drops or lost contacts
     interventions: InterventionCounts
     trace: EpisodeTrace
-    recovery: RecoveryStats
+    #: ``(time [s], phase)`` at each change of what the policy did (``Policy.phase_changes``)
+    phase_changes: tuple[tuple[float, str], ...]
     #: fraction of ticks on which finger i's applied torque (the observation's) saturated
     saturated_fraction_per_finger: tuple[float, float, float]
     #: fraction of ticks on which the safety layer clipped finger i's commanded torque
@@ -98,8 +115,10 @@ class EpisodeLoop:
         *,
         safety_config: SafetyConfig,
         score: bool = True,
+        timer: TickTimer | None = None,
     ) -> None:
         self.policy = policy
+        self.timer = timer
         self.trajectory = trajectory
         self.platform = platform
         self.n_steps = n_steps
@@ -142,11 +161,16 @@ class EpisodeLoop:
             disable=not progress,
             mininterval=1.0,
         )
-        start, k0 = time.perf_counter(), self.k
+        timer, clock = self.timer, time.perf_counter
+        start, k0 = clock(), self.k
         while self.k < stop_k:
+            if timer is not None:
+                tick_start = clock()
             t = platform.append_desired_action(self._action)
             robot_obs = platform.get_robot_observation(t)
             camera_obs = platform.get_camera_observation(t)
+            if timer is not None:
+                platform_s = clock() - tick_start
             scored_obs = camera_obs if true_camera is None else true_camera(t)
             last = min(t, self.n_steps - 1)
             if t > self.k:  # late: the robot ran steps k … t − 1 on our previous action
@@ -162,8 +186,12 @@ class EpisodeLoop:
             self.ticks += 1
             command = None
             if t + 1 < self.n_steps:
+                if timer is not None:
+                    control_start = clock()
                 command = safety.command(t, robot_obs, camera_obs, policy.act)
                 self._action = to_platform_action(platform, command)
+                if timer is not None:
+                    timer.add(platform_s, clock() - control_start)
             if self.on_tick is not None:
                 self.on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
             previous, self.k, self.last_t = self.k, last + 1, t
@@ -171,7 +199,7 @@ class EpisodeLoop:
                 bar.update(1000 * (self.k // 1000 - previous // 1000))
             if stop_after_tick is not None and stop_after_tick():
                 break
-        self.wall_s += time.perf_counter() - start
+        self.wall_s += clock() - start
         bar.update(self.k - k0 - bar.n)
         bar.close()
 
@@ -192,9 +220,7 @@ class EpisodeLoop:
             drops=self.policy.drops,
             interventions=self.safety.counts,
             trace=trace,
-            recovery=recovery_stats(
-                getattr(self.policy, "phase_changes", []), k * robot.CONTROL_DT_S
-            ),
+            phase_changes=tuple(self.policy.phase_changes),
             saturated_fraction_per_finger=_fractions(self.saturated_ticks_per_finger, ticks),
             clipped_fraction_per_finger=_fractions(
                 self.safety.torque_clipped_ticks_per_finger, ticks

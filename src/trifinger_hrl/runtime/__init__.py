@@ -1,0 +1,1 @@
+"""The bottom of the controller: the policy interface and the episode loop."""
