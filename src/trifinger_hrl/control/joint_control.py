@@ -1,13 +1,9 @@
-"""Joint-torque laws. They return what the law asks for, unclipped: the safety layer
-(``platform/safety.py``) alone clips to ``trifingerpro_limits`` and counts what it clipped.
+"""The task-space joint-torque law. It returns what the law asks for, unclipped: the
+safety layer (``platform/safety.py``) alone clips to ``trifingerpro_limits`` and counts it.
 
-Task space (per finger ``i``, PD plus feed-forward force plus gravity)::
+Per finger ``i``, PD plus feed-forward force plus gravity::
 
     τ_i = J_iᵀ (Kp (x_ref − x) + Kd (ẋ_ref − ẋ) + f_i) + g_i(q),   ẋ = J_i q̇_i
-
-Joint space (computed torque)::
-
-    τ = RNEA(q, q̇, q̈_ref + Kp (q_ref − q) + Kd (q̇_ref − q̇))
 """
 
 from __future__ import annotations
