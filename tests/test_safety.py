@@ -245,6 +245,10 @@ class SlowAtTicks:
         self._policy, self._slow = policy, set(slow_steps)
         self.drops = 0
 
+    @property
+    def phase_changes(self):
+        return self._policy.phase_changes
+
     def reset(self, trajectory):
         self._policy.reset(trajectory)
 
@@ -373,3 +377,26 @@ def test_run_follows_the_robots_time_index_when_it_is_late(tmp_path):
     t = load_tick_log(log)["t"]
     assert len(t) == 965 and t[-1] == 999
     np.testing.assert_array_equal(np.flatnonzero(np.diff(t) > 1), [100, 395])
+
+
+@pytest.mark.slow
+def test_after_a_tracking_hold_the_carry_resumes_where_it_stopped():
+    """A 1 s dropout in the middle of a transit: the joint targets must not jump after it."""
+    lost = range(5900, 6900)  # the carry sets off for the goal of step 6000 at about 5860
+    platform = FaultyPlatform(lost_tracking_steps=lost)
+    targets = {}
+
+    def record(tick):
+        if tick.command is not None and tick.command.position is not None:
+            targets[tick.t] = tick.command.position
+
+    policy = trifinger_hrl.load_policy("heuristic")
+    result = run_episode(
+        policy, TRAJECTORY, platform, n_steps=9000, on_tick=record, safety_config=SafetyConfig()
+    )
+    assert result.interventions.tracking_lost == len(lost) and policy.drops == 0
+    before = targets[lost[0] - 1]  # the policy's last command before the dropout
+    resumed = targets[lost[-1] + 1]  # and its first one after it
+    assert np.abs(resumed - before).max() < 0.01  # rad (0.096 when the plan jumped ahead)
+    final = result.trace.cube_pos_world_m[-1]
+    assert np.linalg.norm(final - TRAJECTORY.goals_world_m[-1]) < 0.02

@@ -61,7 +61,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="standin_flaws", help="output folder")
     parser.add_argument("--workers", type=int, default=2, help="episodes at once")
     parser.add_argument("--policy", default="default", help="policy name for ./run")
+    parser.add_argument(
+        "--cases", default=",".join(CASES), help=f"comma-separated subset of: {', '.join(CASES)}"
+    )
     args = parser.parse_args(argv)
+    cases = [case.strip() for case in args.cases.split(",")]
+    unknown = [case for case in cases if case not in CASES]
+    if unknown or "clean" not in cases:
+        parser.error(f"--cases must include 'clean' and name only: {', '.join(CASES)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     trajectory = sample_trajectory(args.seed)
@@ -71,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
                 run_case, name, flaws, trajectory.to_json(), args.seed, out, args.policy
             )
             for name, flaws in CASES.items()
+            if name in cases
         }
         rows = []
         for name, future in futures.items():

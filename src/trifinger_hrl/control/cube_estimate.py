@@ -33,11 +33,13 @@ class CubeStateEstimator:
         self.config = config
         self._history = np.zeros((config.delay_steps + 1, 3))  # ring buffer of tip centroids
         self._offset: np.ndarray | None = None
+        self._last_t: int | None = None  # step of the last update
         self._last_camera_pos: np.ndarray | None = None
         self._last_timestamp: float | None = None
         self.new_frame = False  # set on ticks where a new (confident) camera frame arrived
 
     def reset(self) -> None:
+        self._last_t = None
         self._offset = None
         self._last_camera_pos = None
         self._last_timestamp = None
@@ -63,6 +65,12 @@ class CubeStateEstimator:
     ) -> np.ndarray:
         """Estimate of the cube position at step ``t`` [m]."""
         centroid = tip_pos_world.sum(axis=0) / 3.0
+        if self._last_t is not None and t - self._last_t > 1:
+            # not called for a while (a safety hold keeps the joints still): the skipped
+            # steps' centroids are this one, not what their ring slots last held
+            skipped = np.arange(self._last_t + 1, t) % len(self._history)
+            self._history[skipped] = centroid
+        self._last_t = t
         self._history[t % len(self._history)] = centroid
         self.new_frame = camera_timestamp != self._last_timestamp and (
             confidence >= self.config.min_confidence or self._last_camera_pos is None

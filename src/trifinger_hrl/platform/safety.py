@@ -6,9 +6,9 @@ Each tick ``SafetyLayer.command`` asks the policy for a command and makes it saf
   gives a safe hold: zero torque plus joint damping ``−k_hold q̇``;
 - lost object tracking (confidence 0, a frame unchanged for ``max_pose_age_s``
   of robot time, a non-finite pose, or a frame that jumped further than the cube
-  can move) gives
-  a hold: the joints stay where they were when tracking was lost, with the last
-  safe feed-forward torque, and the policy is not asked for new motion;
+  can move) gives a hold of the last safe command (its joint targets, or the
+  joints where they were if it had none, and its feed-forward torque), and the
+  policy is not asked for new motion; a carried cube stays squeezed;
 - a policy tick slower than ``slow_tick_s`` is counted, and the last safe
   command is repeated instead of the late one (``enforce_watchdog``; off in
   simulation, where time waits for the policy and wall-clock decisions would make
@@ -246,10 +246,11 @@ class SafetyLayer:
         return JointCommand(torque=clip_torque(torque))
 
     def _tracking_hold(self, q: np.ndarray, dq: np.ndarray) -> JointCommand:
-        """Keep the joints where they were when tracking was lost, with the last feed-forward."""
+        """Hold the last safe command's joint targets (or, without any, the joints where they
+        were when tracking was lost), with its feed-forward torque: a grasp keeps squeezing."""
+        last = self._last_safe
         if self._hold_position is None:
-            self._hold_position = clip_joint_targets(q)
-        feed_forward = (
-            np.zeros(robot.N_JOINTS) if self._last_safe is None else self._last_safe.torque
-        )
+            held = q if last is None or last.position is None else last.position
+            self._hold_position = clip_joint_targets(held)
+        feed_forward = np.zeros(robot.N_JOINTS) if last is None else last.torque
         return self.filter(JointCommand(torque=feed_forward, position=self._hold_position), q, dq)

@@ -88,6 +88,7 @@ class SkillConfig:
     integral_gain_per_s: float = 1.5  # cube-error integral in the fingertip targets
     integral_limit_m: float = 0.02
     qp_period_ticks: int = 10  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 100 Hz
+    replan_after_pause_s: float = 0.05  # not stepped this long (a safety hold): re-plan
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
@@ -187,6 +188,7 @@ class GraspAndCarry:
         self._ticks_since_qp = 0
         self._previous_frame_pos: np.ndarray | None = None
         self._cube_still = False
+        self._last_t: int | None = None
 
     def step(self, t: int, robot_observation, camera_observation) -> JointCommand:
         """Command for the next tick from the observations of step ``t``."""
@@ -205,6 +207,9 @@ class GraspAndCarry:
         )
         if self.estimator.new_frame:
             self._track_stillness()
+        if self._last_t is not None and t - self._last_t > 1:
+            self._resume_after_pause(t, time_s)
+        self._last_t = t
 
         if self.phase is Phase.APPROACH and self._grasp is None:
             self._start_approach(t, time_s, tips, pose)
@@ -273,6 +278,21 @@ class GraspAndCarry:
         self._grasp = None
         self._cube_still = False
         self._enter(Phase.RELEASE, time_s)
+
+    def _resume_after_pause(self, t: int, time_s: float) -> None:
+        """The policy was not stepped for a while (a safety hold, or late real-time ticks).
+
+        The paths are functions of time, so after a pause they would jump ahead. A carry
+        re-plans from the reference where it stopped (the hold kept the fingertips there,
+        so the target does not jump); an approach starts again from the fingertips.
+        """
+        if (t - self._last_t) * robot.CONTROL_DT_S <= self.config.replan_after_pause_s:
+            return
+        if self.phase is Phase.CARRY:
+            paused_at, _, _ = self._plan.evaluate(self._last_t * robot.CONTROL_DT_S)
+            self._plan = CarryPlan(self.trajectory, time_s, paused_at, self.config.timing)
+        elif self.phase is Phase.APPROACH:
+            self._grasp = None
 
     # -- helpers -----------------------------------------------------------------------
     def _settled(self, time_s: float) -> bool:
