@@ -28,8 +28,8 @@ except ImportError:
     raise
 
 from trifinger_hrl import load_policy, make_platform  # noqa: E402
-from trifinger_hrl.runtime.episode import run_episode  # noqa: E402
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY  # noqa: E402
+from trifinger_hrl.runtime.episode import run_episode  # noqa: E402
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory  # noqa: E402
 
 
@@ -51,7 +51,7 @@ def main(argv: list[str]) -> int:
         )
         return EXIT_BAD_INPUT
 
-    platform = make_platform("sim")
+    platform = make_platform("pybullet")
     result = run_episode(
         load_policy("default"), trajectory, platform, safety_config=SIMULATION_SAFETY
     )

@@ -163,15 +163,22 @@ def test_help_lists_commands():
 def test_run_rejects_bad_input(tmp_path):
     log = tmp_path / "log.npz"
     runner = str(REPO / "run")
-    assert_bad_input(run(runner, BAD, "--backend", "sim", "--log", str(log)), "outside the arena")
     assert_bad_input(
-        run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path), "no goal.json"
+        run(runner, BAD, "--backend", "pybullet", "--log", str(log)), "outside the arena"
+    )
+    assert_bad_input(
+        run(runner, "--backend", "pybullet", "--log", str(log), cwd=tmp_path), "no goal.json"
     )
     (tmp_path / "goal.json").write_text('{"goal": [[0, [0, 0, 0.05]], [0, [0, 0, 0.05]]]}')
-    proc = run(runner, "--backend", "sim", "--log", str(log), cwd=tmp_path)
+    proc = run(runner, "--backend", "pybullet", "--log", str(log), cwd=tmp_path)
     assert_bad_input(proc, "step 1: time 0 is not after")
     proc = run(
-        runner, "[[0, [0, 0, 0.05]]]", "--backend", "sim", "--log", str(tmp_path / "x" / "l.npz")
+        runner,
+        "[[0, [0, 0, 0.05]]]",
+        "--backend",
+        "pybullet",
+        "--log",
+        str(tmp_path / "x" / "l.npz"),
     )
     assert_bad_input(proc, "folder for the log does not exist")
     assert_bad_input(
@@ -183,7 +190,7 @@ def test_run_rejects_bad_input(tmp_path):
 
 def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
     (tmp_path / "goal.json").write_text('{"goal": [[0, [0.0, 0.0, 0.06]]]}')
-    proc = run(str(REPO / "run"), "--backend", "sim", "--steps", "1200", cwd=tmp_path)
+    proc = run(str(REPO / "run"), "--backend", "pybullet", "--steps", "1200", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "safety interventions:" in proc.stdout and "score:" in proc.stdout
     log = tmp_path / "run_log.npz"

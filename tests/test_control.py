@@ -64,7 +64,7 @@ def test_quintic_rejects_bad_input():
 def test_tip_positions_match_pybullet_at_default(kin):
     from trifinger_hrl.platform import make_platform
 
-    platform = make_platform("sim")
+    platform = make_platform("pybullet")
     q = robot.JOINT_POS_DEFAULT_RAD
     expected = np.array(platform.forward_kinematics(q))
     np.testing.assert_allclose(kin.tip_positions(q), expected, atol=1e-6)

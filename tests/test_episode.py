@@ -33,7 +33,7 @@ def test_default_is_the_shipped_dr_planner_and_heuristic_uses_position_mode():
 
 def test_public_interface_loop(trajectory):
     """The loop of DESIGN.md, written as a user would, with the hold policy."""
-    platform = trifinger_hrl.make_platform("sim")
+    platform = trifinger_hrl.make_platform("pybullet")
     policy = trifinger_hrl.load_policy("hold")
     policy.reset(trajectory.to_official())
     action = trifinger_hrl.to_platform_action(platform, trifinger_hrl.JointCommand.hold())
@@ -49,7 +49,7 @@ def test_public_interface_loop(trajectory):
 
 
 def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, monkeypatch):
-    platform = trifinger_hrl.make_platform("sim")
+    platform = trifinger_hrl.make_platform("pybullet")
     result = run_episode(
         trifinger_hrl.load_policy("hold"),
         trajectory,
@@ -89,7 +89,7 @@ def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, 
 
 
 def test_replay_rejects_short_log_without_patch(trajectory, tmp_path):
-    platform = trifinger_hrl.make_platform("sim")
+    platform = trifinger_hrl.make_platform("pybullet")
     hold = trifinger_hrl.load_policy("hold")
     run_episode(hold, trajectory, platform, n_steps=50, safety_config=SIMULATION_SAFETY)
     platform.store_action_log(str(tmp_path / "short.p"))

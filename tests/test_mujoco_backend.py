@@ -12,17 +12,17 @@ from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform import make_platform
 from trifinger_hrl.platform.mujoco_model import MujocoPhysics
 from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
-from trifinger_hrl.platform.randomized import NOMINAL, DynamicsSample, make_randomized_platform
+from trifinger_hrl.platform.randomized import NOMINAL, DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
 
-BACKENDS = ("sim", "mujoco")  # make_platform kinds: PyBullet, MuJoCo
+BACKENDS = ("pybullet", "mujoco")
 
 
 def dropped_cube_platform(kind: str):
     """A platform whose cube starts 10 cm up, so that its pose changes every step."""
     pose = move_cube.Pose(position=[0.0, 0.0, 0.1])
-    if kind == "sim":
+    if kind == "pybullet":
         return TriFingerPlatform(visualization=False, initial_object_pose=pose)
     return MujocoTriFingerPlatform(initial_object_pose=pose)
 
@@ -136,13 +136,13 @@ def test_mujoco_action_log_has_the_official_layout(tmp_path, trajectory):
 def test_calibration_holds_at_rest():
     """Gravity sag, PD response, rest height and table friction match PyBullet."""
     sag = {kind: calibration.gravity_sag_mrad(kind) for kind in BACKENDS}
-    np.testing.assert_allclose(sag["mujoco"], sag["sim"], atol=0.1)
+    np.testing.assert_allclose(sag["mujoco"], sag["pybullet"], atol=0.1)
     steps = {kind: calibration.pd_step(kind) for kind in BACKENDS}
-    assert np.sqrt(((steps["mujoco"] - steps["sim"]) ** 2).mean()) < 0.003  # rad
+    assert np.sqrt(((steps["mujoco"] - steps["pybullet"]) ** 2).mean()) < 0.003  # rad
     rest = {kind: calibration.cube_rest_height_mm(kind) for kind in BACKENDS}
-    assert rest["mujoco"] == pytest.approx(rest["sim"], abs=0.1)
+    assert rest["mujoco"] == pytest.approx(rest["pybullet"], abs=0.1)
     slip = {kind: calibration.table_slip_force_N(kind) for kind in BACKENDS}
-    assert slip["mujoco"] == pytest.approx(slip["sim"], rel=0.05)
+    assert slip["mujoco"] == pytest.approx(slip["pybullet"], rel=0.05)
 
 
 def test_randomized_mujoco_platform_has_the_drawn_physics():
@@ -155,7 +155,7 @@ def test_randomized_mujoco_platform_has_the_drawn_physics():
         camera_delay_steps=100,
         position_noise_std_m=0.0,
     )
-    platform = make_randomized_platform(sample, "mujoco", keep_action_log=False)
+    platform = make_platform("mujoco", sample, keep_action_log=False)
     model = platform._platform.model
     cube = model.body("cube").id
     assert model.body_mass[cube] == pytest.approx(0.11)
@@ -164,7 +164,7 @@ def test_randomized_mujoco_platform_has_the_drawn_physics():
     assert model.dof_damping[0] == pytest.approx(0.01)
     assert platform._platform._camera_delay_steps == 100
     with pytest.raises(ValueError, match="known: pybullet, mujoco"):
-        make_randomized_platform(NOMINAL.sample(np.random.default_rng(0)), "gazebo")
+        make_platform("gazebo", NOMINAL.sample(np.random.default_rng(0)))
 
 
 def test_physics_defaults_are_pybullets_coefficients():
@@ -177,7 +177,7 @@ def test_physics_defaults_are_pybullets_coefficients():
 def test_pd_gains_and_torque_safety_are_simfingers():
     from trifinger_hrl.platform import mujoco_sim
 
-    finger = make_platform("sim").simfinger
+    finger = make_platform("pybullet").simfinger
     np.testing.assert_array_equal(mujoco_sim.PD_KP, finger.position_gains)
     np.testing.assert_array_equal(mujoco_sim.PD_KD, finger.velocity_gains)
     np.testing.assert_array_equal(mujoco_sim.SAFETY_KD, finger.safety_kd)

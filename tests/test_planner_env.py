@@ -90,7 +90,9 @@ def test_planner_policy_uses_its_action_at_the_grasp(trajectory):
         return np.array([0.0, 1.0, 0.0, 1.0, 0.0, 1.0])  # as high as allowed on each home face
 
     policy = ContactPlannerPolicy(planner)
-    run_episode(policy, trajectory, make_platform("sim"), 1500, safety_config=SIMULATION_SAFETY)
+    run_episode(
+        policy, trajectory, make_platform("pybullet"), 1500, safety_config=SIMULATION_SAFETY
+    )
     assert len(calls) == 1 and calls[0].shape == (OBS_DIM,)
     offsets = policy.skills._grasp.tip_offsets_world
     height_m = LEARNED_ACTION_SCALE * USABLE_FRACTION * robot.CUBE_WIDTH_M / 2  # 9.75 mm
@@ -103,7 +105,7 @@ def test_planner_policy_rejects_non_finite_actions():
         policy.set_action(np.full(ACTION_DIM, np.nan))
 
 
-@pytest.mark.parametrize("name, kind", [("sac", "sim"), ("sac-mujoco", "mujoco")])
+@pytest.mark.parametrize("name, kind", [("sac", "pybullet"), ("sac-mujoco", "mujoco")])
 def test_shipped_sac_policy_acts_in_an_episode(trajectory, name, kind):
     policy = load_policy(name)
     result = run_episode(

@@ -1,16 +1,19 @@
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from trifinger_hrl import JointCommand, make_platform, robot, to_platform_action
 from trifinger_hrl.official import TriFingerPlatform
-from trifinger_hrl.platform import PlatformUnavailableError
+from trifinger_hrl.platform import BACKENDS, Platform, PlatformUnavailableError
+
+STANDIN = Path(__file__).resolve().parent / "standin"
 
 
 def test_sim_platform_starts_with_cube_at_centre():
-    platform = make_platform("sim")
+    platform = make_platform("pybullet")
     assert isinstance(platform, TriFingerPlatform)
     camera = platform.get_camera_observation(0)
     np.testing.assert_allclose(camera.object_pose.position, robot.INITIAL_CUBE_POS_WORLD, atol=1e-9)
@@ -34,9 +37,40 @@ def test_real_platform_uses_robot_fingers_frontend(monkeypatch):
     assert isinstance(make_platform("real"), StandInFrontend)
 
 
-def test_unknown_platform_lists_known_kinds():
-    with pytest.raises(ValueError, match="known kinds: sim, mujoco, real"):
+def test_unknown_backend_lists_the_known_ones_and_an_old_name_the_new_one():
+    with pytest.raises(ValueError, match="known: pybullet, mujoco, real"):
         make_platform("gazebo")
+    with pytest.raises(ValueError, match="backend 'sim' is now called 'pybullet'"):
+        make_platform("sim")
+
+
+def _standin_frontend(monkeypatch):
+    monkeypatch.syspath_prepend(str(STANDIN))
+    monkeypatch.setenv("TRIFINGER_STANDIN_STATIC", "1")
+    monkeypatch.delitem(sys.modules, "robot_fingers", raising=False)
+    return make_platform("real")
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_every_backend_keeps_the_frontends_contract(backend, monkeypatch):
+    """What the episode loop relies on, for each backend (the real one: the stand-in)."""
+    platform = _standin_frontend(monkeypatch) if backend == "real" else make_platform(backend)
+    assert isinstance(platform, Platform)
+    action = to_platform_action(platform, JointCommand.hold())
+    times = [platform.append_desired_action(action)]
+    first_ms = platform.get_timestamp_ms(times[0])
+    times += [platform.append_desired_action(action) for _ in range(149)]
+    assert times == list(range(150)) and platform.get_current_timeindex() == 149
+    t = times[-1]
+    robot_obs = platform.get_robot_observation(t)
+    for name in ("position", "velocity", "torque"):
+        assert np.asarray(getattr(robot_obs, name)).shape == (robot.N_JOINTS,)
+    camera = platform.get_camera_observation(t)
+    pose = camera.filtered_object_pose
+    assert np.asarray(pose.position).shape == (3,) and np.asarray(pose.orientation).shape == (4,)
+    assert 0.0 <= float(pose.confidence) <= 1.0
+    assert np.isfinite(float(camera.cameras[0].timestamp))
+    assert platform.get_timestamp_ms(t) > first_ms
 
 
 def test_joint_command_validates_shapes():
@@ -47,7 +81,7 @@ def test_joint_command_validates_shapes():
 
 
 def test_platform_action_is_clipped_to_limits():
-    platform = make_platform("sim")
+    platform = make_platform("pybullet")
     command = JointCommand(torque=np.full(9, 5.0), position=np.full(9, 9.0))
     action = to_platform_action(platform, command)
     np.testing.assert_array_equal(action.torque, np.full(9, robot.TORQUE_LIMIT_NM))

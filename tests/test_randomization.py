@@ -8,12 +8,12 @@ import pytest
 
 from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.randomized import (
     NOMINAL,
     PERTURBED_DYNAMICS,
     TRAINING_RANDOMIZATION,
     DynamicsRanges,
-    make_randomized_platform,
 )
 
 
@@ -57,7 +57,7 @@ def test_sample_changes_the_pybullet_world():
         joint_damping_Nms_per_rad=0.015,
         camera_delay_steps=75,
     )
-    platform = make_randomized_platform(sample)
+    platform = make_platform("pybullet", sample)
     finger = platform.simfinger
     client = finger._pybullet_client_id
     mass, friction = pybullet.getDynamicsInfo(platform.cube._object_id, -1, client)[:2]
@@ -71,7 +71,7 @@ def _joint_speed_after_push(damping_Nms_per_rad: float) -> float:
     sample = dataclasses.replace(
         NOMINAL.sample(np.random.default_rng(0)), joint_damping_Nms_per_rad=damping_Nms_per_rad
     )
-    platform = make_randomized_platform(sample)
+    platform = make_platform("pybullet", sample)
     torque = np.zeros(9)
     torque[0] = 0.2
     for _ in range(100):
@@ -87,7 +87,7 @@ def test_joint_damping_slows_the_fingers():
 
 def test_latency_delays_the_applied_action():
     sample = dataclasses.replace(NOMINAL.sample(np.random.default_rng(0)), latency_steps=3)
-    platform = make_randomized_platform(sample)
+    platform = make_platform("pybullet", sample)
     torques = [np.full(9, 0.01 * (i + 1)) for i in range(6)]
     applied = []
     for torque in torques:
@@ -104,7 +104,7 @@ def test_position_noise_has_its_sigma_unclipped_and_is_fixed_within_a_frame():
     sample = dataclasses.replace(
         NOMINAL.sample(np.random.default_rng(0)), position_noise_std_m=sigma_m
     )
-    platform = make_randomized_platform(sample)
+    platform = make_platform("pybullet", sample)
     hold = to_platform_action(platform, JointCommand.hold())
     noise = {}
     for _ in range(6000):

@@ -33,7 +33,7 @@ def test_cube_mass_matches_the_simulated_cube():
 
     from trifinger_hrl.platform import make_platform
 
-    platform = make_platform("sim")
+    platform = make_platform("pybullet")
     info = pybullet.getDynamicsInfo(
         platform.cube._object_id, -1, physicsClientId=platform.simfinger._pybullet_client_id
     )

@@ -213,7 +213,7 @@ class FaultyPlatform:
     """Wraps the simulator and corrupts observations at chosen ticks."""
 
     def __init__(self, nan_steps=(), lost_tracking_steps=()):
-        self._platform = trifinger_hrl.make_platform("sim")
+        self._platform = trifinger_hrl.make_platform("pybullet")
         self._nan, self._lost = set(nan_steps), set(lost_tracking_steps)
         self.Action = self._platform.Action
         self.get_timestamp_ms = self._platform.get_timestamp_ms

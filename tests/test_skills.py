@@ -87,7 +87,7 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
     result = run_episode(
         policy,
         TRAJECTORY,
-        trifinger_hrl.make_platform("sim"),
+        trifinger_hrl.make_platform("pybullet"),
         n_steps=12000,
         on_tick=lambda tick: phases.add(policy.skills.phase),
         safety_config=SIMULATION_SAFETY,
@@ -103,7 +103,7 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
     hold = run_episode(
         trifinger_hrl.load_policy("hold"),
         TRAJECTORY,
-        trifinger_hrl.make_platform("sim"),
+        trifinger_hrl.make_platform("pybullet"),
         12000,
         safety_config=SIMULATION_SAFETY,
     )
@@ -193,13 +193,14 @@ def test_a_heavy_cube_is_held_on_its_first_lift(settings, drops):
     """Regression: cube ×1.4 (132 g), MuJoCo, the unseen trajectory seed 200 (goal at the edge)."""
     import dataclasses
 
-    from trifinger_hrl.platform.randomized import NOMINAL, make_randomized_platform
+    from trifinger_hrl.platform import make_platform
+    from trifinger_hrl.platform.randomized import NOMINAL
     from trifinger_hrl.task import sample_trajectory
 
     sample = dataclasses.replace(
         NOMINAL.sample(np.random.default_rng(0)), cube_mass_kg=1.4 * robot.CUBE_MASS_KG
     )
-    platform = make_randomized_platform(sample, "mujoco", keep_action_log=False)
+    platform = make_platform("mujoco", sample, keep_action_log=False)
     trajectory = sample_trajectory(200)
     policy = trifinger_hrl.load_policy("heuristic", settings)
     result = run_episode(policy, trajectory, platform, 4000, safety_config=SIMULATION_SAFETY)

@@ -92,7 +92,7 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
 
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
     result = run_episode(
-        policy, trajectory, make_platform("sim"), 800, safety_config=SIMULATION_SAFETY
+        policy, trajectory, make_platform("pybullet"), 800, safety_config=SIMULATION_SAFETY
     )
     assert result.steps == 800 and policy.name == "sac"
 

@@ -18,7 +18,13 @@ from trifinger_hrl.extras import missing_extra_message
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
-from trifinger_hrl.platform.factory import PLATFORM_KINDS, SIM_BACKENDS, PlatformUnavailableError
+from trifinger_hrl.platform.factory import (
+    BACKENDS,
+    SIMULATORS,
+    PlatformUnavailableError,
+    UnknownBackendError,
+    check_backend,
+)
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
 from trifinger_hrl.skills.grasp_and_carry import SettingError
 from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
@@ -32,6 +38,7 @@ _USER_ERRORS = (
     InvalidTrajectoryError,
     UnknownPolicyError,
     PlatformUnavailableError,
+    UnknownBackendError,
     InvalidLogError,
 )
 
@@ -62,7 +69,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     result = run_episode(
         policy,
         trajectory,
-        make_platform("sim"),
+        make_platform("pybullet"),
         n_steps=args.steps,
         on_tick=recorder,
         progress=True,
@@ -237,6 +244,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from trifinger_hrl.runtime.episode import run_episode
 
     _check_steps(args)
+    check_backend(args.backend)
     trajectory = _run_trajectory(args.trajectory)
     policy = load_policy(args.policy)
     log_path = Path(args.log)
@@ -418,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--backend",
-        choices=tuple(SIM_BACKENDS),
+        choices=SIMULATORS,
         default="pybullet",
         help="simulator (default pybullet, the official one; mujoco: no replay)",
     )
@@ -430,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument("--policy", default="default", help=f"one of: {policies}")
     rb.add_argument(
         "--backend",
-        choices=tuple(SIM_BACKENDS),
+        choices=SIMULATORS,
         default="mujoco",
         help="simulator (default mujoco, ~3x faster; no replay either way)",
     )
@@ -476,13 +484,13 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("trajectory", help="trajectory: JSON string or file")
     rp.set_defaults(func=cmd_replay)
 
-    run = sub.add_parser("run", help="one episode on the real robot (or --backend sim)")
+    run = sub.add_parser("run", help="one episode on the real robot (or --backend pybullet)")
     run.add_argument("trajectory", nargs="?", help="JSON string or file (default: ./goal.json)")
     run.add_argument(
         "--backend",
-        choices=PLATFORM_KINDS,
         default="real",
-        help="real (default), sim (PyBullet) or mujoco",
+        metavar="{" + ",".join(BACKENDS) + "}",
+        help="real (default), pybullet or mujoco",
     )
     run.add_argument("--policy", default="default", help=f"one of: {policies}")
     run.add_argument("--log", default="run_log.npz", help="tick log (default run_log.npz)")

@@ -16,7 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl.planner.policies import HoldPolicy, load_policy
-from trifinger_hrl.platform.factory import SIM_BACKENDS, make_platform
+from trifinger_hrl.platform.factory import SIMULATORS, make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import EpisodeLoop, TickTimer
 from trifinger_hrl.task import Trajectory
@@ -66,7 +66,7 @@ class BenchResult:
 def bench_policy(
     policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
 ) -> BenchResult:
-    loop = _TimedLoop("sim", policy_name, trajectory, ticks)
+    loop = _TimedLoop("pybullet", policy_name, trajectory, ticks)
     _advance_in_turns([loop], ticks, progress)
     return BenchResult(
         policy_name, ticks, TickTimes.of(loop.control_s), TickTimes.of(loop.platform_s)
@@ -144,11 +144,8 @@ def bench_backends(
     The backends take turns every ``TURN_TICKS`` (and the bare platforms, which only
     hold still, likewise), so machine noise falls on both alike.
     """
-    loops = {
-        name: _TimedLoop(kind, policy_name, trajectory, ticks)
-        for name, kind in SIM_BACKENDS.items()
-    }
-    bare = {name: _TimedLoop(kind, None, trajectory, ticks) for name, kind in SIM_BACKENDS.items()}
+    loops = {name: _TimedLoop(name, policy_name, trajectory, ticks) for name in SIMULATORS}
+    bare = {name: _TimedLoop(name, None, trajectory, ticks) for name in SIMULATORS}
     _advance_in_turns([*loops.values(), *bare.values()], ticks, progress)
     return [
         BackendThroughput(
@@ -158,7 +155,7 @@ def bench_backends(
             control_mean_us=loops[name].control_s.mean() * 1e6,
             bare_platform_mean_us=bare[name].platform_s.mean() * 1e6,
         )
-        for name in SIM_BACKENDS
+        for name in SIMULATORS
     ]
 
 

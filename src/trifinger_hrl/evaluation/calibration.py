@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.platform.factory import SIM_BACKENDS, make_platform
+from trifinger_hrl.platform.factory import SIMULATORS, make_platform
 
 HOLD_TARGET_RAD = np.array(robot.JOINT_POS_DEFAULT_RAD)
 STEP_RAD = np.array([0.3, 0.3, -0.3] * robot.N_FINGERS)
@@ -189,10 +189,10 @@ class Calibration:
 
 def calibrate(carry_ticks: int = 40_000, progress: bool = True) -> Calibration:
     """Every experiment on both backends (about a minute and a half here)."""
-    kinds = SIM_BACKENDS  # backend name → make_platform kind
-    figures: dict[str, dict] = {name: {} for name in kinds}
+    figures: dict[str, dict] = {name: {} for name in SIMULATORS}
     steps, carries = {}, {}
-    for name, kind in kinds.items():
+    for name in SIMULATORS:
+        kind = name
         if progress:
             print(f"calibrate: {name}", flush=True)
         f = figures[name]

@@ -27,11 +27,10 @@ from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
-from trifinger_hrl.platform.factory import SIM_BACKENDS, check_backend, make_platform
+from trifinger_hrl.platform.factory import check_backend, make_platform
 from trifinger_hrl.platform.randomized import (
     PERTURBED_DYNAMICS,
     DynamicsSample,
-    make_randomized_platform,
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
@@ -76,14 +75,14 @@ def make_episode_platform(
     backend) meets the same perturbation on the same trajectory. ``keep_action_log``
     only matters for a MuJoCo platform with a ``DynamicsSample`` (PyBullet always logs).
     """
-    check_backend(backend)
+    check_backend(backend, simulators_only=True)
     if isinstance(dynamics, DynamicsSample):
-        return make_randomized_platform(dynamics, backend, keep_action_log=keep_action_log)
+        return make_platform(backend, dynamics, keep_action_log=keep_action_log)
     if dynamics == "nominal":
-        return make_platform(SIM_BACKENDS[backend])
+        return make_platform(backend)
     if dynamics == "perturbed":
         rng = np.random.default_rng([seed if seed is not None else 0, 20211])
-        return make_randomized_platform(PERTURBED_DYNAMICS.sample(rng), backend)
+        return make_platform(backend, PERTURBED_DYNAMICS.sample(rng))
     raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
 
 
@@ -202,7 +201,7 @@ def evaluate(
     """
     if dynamics not in DYNAMICS:
         raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
-    check_backend(backend)
+    check_backend(backend, simulators_only=True)
     replay = replay and replay_applies(dynamics, backend)
     load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)

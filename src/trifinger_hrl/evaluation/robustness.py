@@ -30,7 +30,7 @@ from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_trajectories
 from trifinger_hrl.evaluation.report import EpisodeReport
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
-from trifinger_hrl.platform.factory import SIM_BACKENDS
+from trifinger_hrl.platform.factory import SIMULATORS
 from trifinger_hrl.platform.randomized import (
     NOMINAL_CUBE_FRICTION,
     NOMINAL_TIP_FRICTION,
@@ -129,10 +129,8 @@ class RobustnessGrid:
     settings: tuple[str, ...] = ()  # skill settings (``--set``)
 
     def __post_init__(self) -> None:
-        if self.backend not in SIM_BACKENDS:
-            raise GridError(
-                f"--backend: unknown {self.backend!r}; known: {', '.join(SIM_BACKENDS)}"
-            )
+        if self.backend not in SIMULATORS:
+            raise GridError(f"--backend: unknown {self.backend!r}; known: {', '.join(SIMULATORS)}")
         if self.n < 1:
             raise GridError(f"--n: need at least 1 trajectory per cell, got {self.n}")
         if self.seed < 0:

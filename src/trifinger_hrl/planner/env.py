@@ -25,8 +25,8 @@ from trifinger_hrl import robot
 from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
-from trifinger_hrl.platform.factory import check_backend
-from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, make_randomized_platform
+from trifinger_hrl.platform.factory import check_backend, make_platform
+from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import EpisodeLoop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
@@ -42,7 +42,7 @@ class PlannerEnvConfig:
     backend: str = "pybullet"  # or "mujoco" (see platform/mujoco_sim.py)
 
     def __post_init__(self) -> None:
-        check_backend(self.backend)
+        check_backend(self.backend, simulators_only=True)
 
 
 class HighLevelEnv(gym.Env):
@@ -61,7 +61,7 @@ class HighLevelEnv(gym.Env):
         super().reset(seed=seed)
         trajectory = sample_trajectory(int(self.np_random.integers(2**31)))
         dynamics = (self.config.dynamics or NOMINAL).sample(self.np_random)
-        platform = make_randomized_platform(dynamics, self.config.backend, keep_action_log=False)
+        platform = make_platform(self.config.backend, dynamics, keep_action_log=False)
         self._loop = EpisodeLoop(
             self.policy,
             trajectory,

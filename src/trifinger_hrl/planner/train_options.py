@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from trifinger_hrl.platform.factory import SIM_BACKENDS
+from trifinger_hrl.platform.factory import SIMULATORS
 from trifinger_hrl.platform.randomized import TRAINING_RANDOMIZATION
 
 
@@ -61,8 +61,8 @@ class TrainOptions:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
             raise TrainingError("--episode-s must be in [1, 120]")
-        if self.backend not in SIM_BACKENDS:
-            raise TrainingError(f"--backend must be one of {', '.join(SIM_BACKENDS)}")
+        if self.backend not in SIMULATORS:
+            raise TrainingError(f"--backend must be one of {', '.join(SIMULATORS)}")
         self.eval_seed_list()  # validate
 
     def eval_seed_list(self) -> list[int]:

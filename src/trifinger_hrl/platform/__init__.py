@@ -2,16 +2,18 @@
 
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.factory import (
-    PLATFORM_KINDS,
-    SIM_BACKENDS,
+    BACKENDS,
+    SIMULATORS,
+    Platform,
     PlatformUnavailableError,
     make_platform,
 )
 
 __all__ = [
-    "PLATFORM_KINDS",
-    "SIM_BACKENDS",
+    "BACKENDS",
+    "SIMULATORS",
     "JointCommand",
+    "Platform",
     "PlatformUnavailableError",
     "make_platform",
     "to_platform_action",

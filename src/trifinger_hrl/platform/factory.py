@@ -1,46 +1,70 @@
-"""``make_platform``: one call for the simulator or the real robot."""
+"""``make_platform``: one call for either simulator or the real robot, one name per backend.
+
+Every platform has the interface of ``robot_fingers.TriFingerPlatformWithObjectFrontend``
+(the ``Platform`` protocol below); ``tests/test_platform.py`` checks it for each backend.
+"""
 
 from __future__ import annotations
 
 import importlib
+from typing import Protocol, runtime_checkable
 
 from trifinger_hrl import robot
+from trifinger_hrl.platform.randomized import DynamicsSample, RandomizedPlatform, apply_physics
 
-PLATFORM_KINDS = ("sim", "mujoco", "real")
-#: The simulator backends by name (``--backend``) → their ``make_platform`` kind.
-SIM_BACKENDS = {"pybullet": "sim", "mujoco": "mujoco"}
+BACKENDS = ("pybullet", "mujoco", "real")
+SIMULATORS = ("pybullet", "mujoco")
+#: names used before; they get an error naming the new one
+RENAMED = {"sim": "pybullet"}
 
 
-def check_backend(backend: str) -> str:
-    """``backend`` if it names a simulator backend, else a ValueError that lists them."""
-    if backend not in SIM_BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; known: {', '.join(SIM_BACKENDS)}")
-    return backend
+@runtime_checkable
+class Platform(Protocol):
+    """What the episode loop calls (the real robot's frontend has these too)."""
+
+    def append_desired_action(self, action) -> int: ...
+    def get_robot_observation(self, t: int): ...
+    def get_camera_observation(self, t: int): ...
+    def get_timestamp_ms(self, t: int) -> float: ...
+    def get_current_timeindex(self) -> int: ...
+
+
+class UnknownBackendError(ValueError):
+    """A backend name that ``make_platform`` does not know (or an old one)."""
 
 
 class PlatformUnavailableError(RuntimeError):
     """The requested platform cannot be created on this machine."""
 
 
-def make_platform(kind: str = "sim"):
-    """Create a platform with the cube at the official start pose.
+def check_backend(backend: str, simulators_only: bool = False) -> str:
+    """``backend`` if it is known (a simulator, if ``simulators_only``), else a one-line error."""
+    known = SIMULATORS if simulators_only else BACKENDS
+    if backend in RENAMED:
+        raise UnknownBackendError(f"backend {backend!r} is now called {RENAMED[backend]!r}")
+    if backend not in known:
+        raise UnknownBackendError(f"unknown backend {backend!r}; known: {', '.join(known)}")
+    return backend
+
+
+def make_platform(
+    backend: str = "pybullet",
+    dynamics: DynamicsSample | None = None,
+    keep_action_log: bool = True,
+) -> Platform:
+    """A platform with the cube at the official start pose.
 
     Args:
-        kind: ``"sim"`` for ``trifinger_simulation.TriFingerPlatform`` (PyBullet,
-            no window, the official simulator), ``"mujoco"`` for
-            ``MujocoTriFingerPlatform`` (the same interface on MuJoCo) or ``"real"``
-            for ``robot_fingers.TriFingerPlatformWithObjectFrontend``.
+        backend: ``"pybullet"`` for ``trifinger_simulation.TriFingerPlatform`` (no window,
+            the official simulator), ``"mujoco"`` for ``MujocoTriFingerPlatform`` (the
+            same interface on MuJoCo) or ``"real"`` for
+            ``robot_fingers.TriFingerPlatformWithObjectFrontend``.
+        dynamics: a simulator with these physics, camera delay, latency and tracking noise
+            (a ``RandomizedPlatform``); ``None`` for the simulator as it is.
+        keep_action_log: MuJoCo only (PyBullet always keeps one): keep the action log.
     """
-    if kind == "sim":
-        from trifinger_hrl.official import TriFingerPlatform, move_cube
-
-        start_pose = move_cube.Pose(position=robot.INITIAL_CUBE_POS_WORLD)
-        return TriFingerPlatform(visualization=False, initial_object_pose=start_pose)
-    if kind == "mujoco":
-        from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
-
-        return MujocoTriFingerPlatform()
-    if kind == "real":
+    check_backend(backend, simulators_only=dynamics is not None)
+    if backend == "real":
         try:
             robot_fingers = importlib.import_module("robot_fingers")
         except ImportError as err:
@@ -49,4 +73,29 @@ def make_platform(kind: str = "sim"):
                 f"the TriFinger robot (inside its Apptainer image); import failed: {err}"
             ) from None
         return robot_fingers.TriFingerPlatformWithObjectFrontend()
-    raise ValueError(f"unknown platform kind {kind!r}; known kinds: {', '.join(PLATFORM_KINDS)}")
+    delay = robot.CAMERA_DELAY_STEPS if dynamics is None else dynamics.camera_delay_steps
+    if backend == "mujoco":
+        from trifinger_hrl.platform.mujoco_model import NOMINAL_PHYSICS, MujocoPhysics
+        from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
+
+        physics = NOMINAL_PHYSICS
+        if dynamics is not None:
+            physics = MujocoPhysics(
+                cube_mass_kg=dynamics.cube_mass_kg,
+                cube_friction=dynamics.cube_friction,
+                tip_friction=dynamics.tip_friction,
+                joint_damping_Nms_per_rad=dynamics.joint_damping_Nms_per_rad,
+            )
+        platform = MujocoTriFingerPlatform(
+            camera_delay_steps=delay, physics=physics, keep_action_log=keep_action_log
+        )
+    else:
+        from trifinger_hrl.official import TriFingerPlatform, move_cube
+
+        start_pose = move_cube.Pose(position=robot.INITIAL_CUBE_POS_WORLD)
+        platform = TriFingerPlatform(
+            visualization=False, initial_object_pose=start_pose, camera_delay_steps=delay
+        )
+        if dynamics is not None:
+            apply_physics(platform, dynamics)
+    return platform if dynamics is None else RandomizedPlatform(platform, dynamics)

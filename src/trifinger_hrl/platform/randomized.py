@@ -2,8 +2,8 @@
 
 ``DynamicsRanges`` says how far each physical or sensing quantity may be moved
 from the simulator's nominal value; ``sample`` draws one ``DynamicsSample``
-(applied at reset) and ``make_randomized_platform`` builds a
-``TriFingerPlatform`` that has it:
+(applied at reset) and ``make_platform(backend, dynamics=sample)`` builds a
+platform that has it:
 
 - physics: cube mass, cube lateral friction, fingertip lateral friction, joint
   damping (PyBullet: ``changeDynamics``; MuJoCo: built into the model);
@@ -26,7 +26,6 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
-from trifinger_hrl.platform.factory import check_backend
 
 Range = tuple[float, float]
 
@@ -206,40 +205,3 @@ def apply_physics(platform, sample: DynamicsSample) -> None:
             jointDamping=sample.joint_damping_Nms_per_rad,
             physicsClientId=client,
         )
-
-
-def make_randomized_platform(
-    sample: DynamicsSample, backend: str = "pybullet", keep_action_log: bool = True
-) -> RandomizedPlatform:
-    """A simulator platform at the official start pose with ``sample``'s dynamics.
-
-    ``backend`` is ``"pybullet"`` (the official simulator) or ``"mujoco"``
-    (``MujocoTriFingerPlatform``, which only keeps an action log if asked).
-    """
-    check_backend(backend)
-    if backend == "mujoco":
-        from trifinger_hrl.platform.mujoco_model import MujocoPhysics
-        from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
-
-        physics = MujocoPhysics(
-            cube_mass_kg=sample.cube_mass_kg,
-            cube_friction=sample.cube_friction,
-            tip_friction=sample.tip_friction,
-            joint_damping_Nms_per_rad=sample.joint_damping_Nms_per_rad,
-        )
-        mujoco_platform = MujocoTriFingerPlatform(
-            camera_delay_steps=sample.camera_delay_steps,
-            physics=physics,
-            keep_action_log=keep_action_log,
-        )
-        return RandomizedPlatform(mujoco_platform, sample)
-    from trifinger_hrl.official import TriFingerPlatform, move_cube
-
-    start_pose = move_cube.Pose(position=robot.INITIAL_CUBE_POS_WORLD)
-    platform = TriFingerPlatform(
-        visualization=False,
-        initial_object_pose=start_pose,
-        camera_delay_steps=sample.camera_delay_steps,
-    )
-    apply_physics(platform, sample)
-    return RandomizedPlatform(platform, sample)
