@@ -170,6 +170,40 @@ def _approach_again_after_release_s(noise_m: float) -> float:
     return float("inf")
 
 
+def test_the_state_machine_through_a_drop_without_a_simulator():
+    """Scripted observations: approach → grasp → carry → (the cube falls) release → approach.
+
+    The fingers stay at the default joints; the camera reports the cube where the grasp
+    holds it until t = 4 s, then 4 cm lower (dropped), with the camera's 90-step delay.
+    """
+    skills = trifinger_hrl.load_policy("heuristic").skills
+    skills.reset(TRAJECTORY)
+    cube = robot.INITIAL_CUBE_POS_WORLD.copy()
+    for t in range(6000):
+        captured_s = max(t - robot.CAMERA_DELAY_STEPS, 0) // 100 * 0.1  # the frame's time
+        frame = cube if captured_s < 4.0 else cube - np.array([0.0, 0.0, 0.04])
+        skills.step(t, _RobotObservation(), _CameraObservation(frame, captured_s))
+    phases = [(round(time_s, 3), phase) for time_s, phase in skills.phase_changes]
+    approach_s = sum(SkillConfig().approach_leg_s)
+    assert [phase for _, phase in phases] == [
+        Phase.APPROACH,
+        Phase.GRASP,
+        Phase.CARRY,
+        Phase.RELEASE,
+        Phase.APPROACH,
+    ]
+    assert phases[1][0] == pytest.approx(approach_s, abs=0.002)
+    assert phases[2][0] == pytest.approx(approach_s + SkillConfig().grasp_s, abs=0.002)
+    # the 4 s frame arrives 90 steps late; the offset filter (α = 0.5) takes half of its
+    # 4 cm, less than lost_contact_m, so the drop is seen on the next frame
+    first_s = 4.0 + robot.CAMERA_DELAY_STEPS / 1000
+    assert phases[3][0] == pytest.approx(first_s + 0.1, abs=0.002)
+    assert skills.drops == 1
+    # the fallen cube is still in the next frames: approach once the back-off is over
+    config = SkillConfig()
+    assert phases[4][0] - phases[3][0] == pytest.approx(config.release_s, abs=0.11)
+
+
 def test_a_released_cube_is_approached_again_even_with_noisy_frames():
     config = SkillConfig()
     # clean frames agree at once: approach when the back-off ends
