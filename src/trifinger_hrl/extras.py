@@ -4,7 +4,7 @@
 
     sim    trifinger_simulation, PyBullet, MuJoCo
     train  torch, stable-baselines3, gymnasium, tensorboard
-    viz    matplotlib, imageio
+    viz    matplotlib, imageio, pillow
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ EXTRA_OF_MODULE = {
     "matplotlib": "viz",
     "imageio": "viz",
     "imageio_ffmpeg": "viz",
+    "PIL": "viz",
 }
 
 

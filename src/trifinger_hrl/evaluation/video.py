@@ -2,7 +2,9 @@
 
 A ``VideoRecorder`` is a tick hook for ``run_episode``: every ``frame_every_steps``
 it renders one frame, and it moves a translucent goal marker when the goal
-changes. The marker is a visual-only body, it has no collision shape.
+changes. The marker is a visual-only body, it has no collision shape. Each frame
+is stamped with the episode time, the running official score (the cost of every
+step so far, from the pose the score uses) and the policy's phase.
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 import pybullet
+from PIL import Image, ImageDraw
 
 from trifinger_hrl import robot
-from trifinger_hrl.task import Trajectory
+from trifinger_hrl.task import Trajectory, step_cost
 
 
 class VideoRecorder:
@@ -28,6 +31,8 @@ class VideoRecorder:
         self._every = frame_every_steps
         self._width, self._height = size_px
         self._frames: list[np.ndarray] = []
+        self._official = trajectory.to_official()
+        self._score = 0.0  # −Σ cost of the steps so far
         self._marker_id: int | None = None
         self._goal_index = -1
         self._view = pybullet.computeViewMatrixFromYawPitchRoll(
@@ -48,6 +53,9 @@ class VideoRecorder:
 
     def __call__(self, tick) -> None:
         t = tick.t
+        true_camera = getattr(tick.platform, "get_true_camera_observation", None)
+        scored = tick.camera_observation if true_camera is None else true_camera(t)
+        self._score -= step_cost(self._official, t, scored.filtered_object_pose.position)
         if t % self._every:
             return
         client = tick.platform.simfinger._pybullet_client_id
@@ -61,7 +69,12 @@ class VideoRecorder:
             physicsClientId=client,
         )
         frame = np.asarray(rgba, dtype=np.uint8).reshape(self._height, self._width, 4)
-        self._frames.append(frame[:, :, :3].copy())
+        image = Image.fromarray(frame[:, :, :3].copy())
+        caption = (
+            f"t {t * robot.CONTROL_DT_S:5.1f} s   score {self._score:7.0f}   {tick.policy.status}"
+        )
+        ImageDraw.Draw(image).text((6, 4), caption, fill=(0, 0, 0))
+        self._frames.append(np.asarray(image))
 
     def _update_marker(self, t: int, client: int) -> None:
         index = self._trajectory.goal_index(t)
