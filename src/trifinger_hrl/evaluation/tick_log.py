@@ -90,12 +90,16 @@ class TickLogger:
         a["interventions"][k] = tick.safety.counts.total()
         self._n += 1
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The rows of the ticks logged so far, by field (``status_names`` included)."""
+        arrays = {name: values[: self._n] for name, values in self._arrays.items()}
+        return arrays | {"status_names": np.array(self._status_names)}
+
     def save(self, path: str | Path) -> Path:
         """Write ``path`` (.npz) via a temporary file, so no partial log is left behind."""
         path = Path(path)
-        arrays = {name: values[: self._n] for name, values in self._arrays.items()}
         with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, status_names=np.array(self._status_names), **arrays)
+            np.savez_compressed(tmp, **self.arrays())
         return path
 
 
