@@ -37,9 +37,11 @@ class CubeStateEstimator:
         self._last_camera_pos: np.ndarray | None = None
         self._last_timestamp: float | None = None
         self.new_frame = False  # set on ticks where a new (confident) camera frame arrived
+        self.skipped_steps = 0  # steps since the previous update, less one (a pause when > 0)
 
     def reset(self) -> None:
         self._last_t = None
+        self.skipped_steps = 0
         self._offset = None
         self._last_camera_pos = None
         self._last_timestamp = None
@@ -65,7 +67,8 @@ class CubeStateEstimator:
     ) -> np.ndarray:
         """Estimate of the cube position at step ``t`` [m]."""
         centroid = tip_pos_world.sum(axis=0) / 3.0
-        if self._last_t is not None and t - self._last_t > 1:
+        self.skipped_steps = 0 if self._last_t is None else max(t - self._last_t - 1, 0)
+        if self.skipped_steps:
             # not called for a while (a safety hold keeps the joints still): the skipped
             # steps' centroids are this one, not what their ring slots last held
             skipped = np.arange(self._last_t + 1, t) % len(self._history)

@@ -3,8 +3,8 @@
 A ``VideoRecorder`` is a tick hook for ``run_episode``: every ``frame_every_steps``
 it renders one frame, and it moves a translucent goal marker when the goal
 changes. The marker is a visual-only body, it has no collision shape. Each frame
-is stamped with the episode time, the running official score (the cost of every
-step so far, from the pose the score uses) and the policy's phase.
+is stamped with the episode time, the running official score (the loop's cost of
+every step so far) and the policy's phase.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pybullet
 from PIL import Image, ImageDraw
 
 from trifinger_hrl import robot
-from trifinger_hrl.task import Trajectory, step_cost
+from trifinger_hrl.task import Trajectory
 
 
 class VideoRecorder:
@@ -31,8 +31,8 @@ class VideoRecorder:
         self._every = frame_every_steps
         self._width, self._height = size_px
         self._frames: list[np.ndarray] = []
-        self._official = trajectory.to_official()
-        self._score = 0.0  # −Σ cost of the steps so far
+        self._score = 0.0  # −Σ cost of the steps before ``_scored_steps``
+        self._scored_steps = 0
         self._marker_id: int | None = None
         self._goal_index = -1
         self._view = pybullet.computeViewMatrixFromYawPitchRoll(
@@ -53,11 +53,10 @@ class VideoRecorder:
 
     def __call__(self, tick) -> None:
         t = tick.t
-        true_camera = getattr(tick.platform, "get_true_camera_observation", None)
-        scored = tick.camera_observation if true_camera is None else true_camera(t)
-        self._score -= step_cost(self._official, t, scored.filtered_object_pose.position)
         if t % self._every:
             return
+        self._score -= float(tick.cost[self._scored_steps : t + 1].sum())
+        self._scored_steps = t + 1
         client = tick.platform.simfinger._pybullet_client_id
         self._update_marker(t, client)
         _, _, rgba, _, _ = pybullet.getCameraImage(

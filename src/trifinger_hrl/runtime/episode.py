@@ -42,6 +42,7 @@ class Tick:
     command: JointCommand | None  # None on the episode's last step (nothing is sent)
     policy: Policy
     safety: SafetyLayer
+    cost: np.ndarray  # the loop's official cost per step; rows up to ``t`` are filled
 
 
 TickHook = Callable[[Tick], None]
@@ -193,7 +194,9 @@ class EpisodeLoop:
                 if timer is not None:
                     timer.add(platform_s, clock() - control_start)
             if self.on_tick is not None:
-                self.on_tick(Tick(t, platform, robot_obs, camera_obs, command, policy, safety))
+                self.on_tick(
+                    Tick(t, platform, robot_obs, camera_obs, command, policy, safety, self.cost)
+                )
             previous, self.k, self.last_t = self.k, last + 1, t
             if self.k // 1000 > previous // 1000:
                 bar.update(1000 * (self.k // 1000 - previous // 1000))

@@ -188,7 +188,6 @@ class GraspAndCarry:
         self._ticks_since_qp = 0
         self._previous_frame_pos: np.ndarray | None = None
         self._cube_still = False
-        self._last_t: int | None = None
 
     def step(self, t: int, robot_observation, camera_observation) -> JointCommand:
         """Command for the next tick from the observations of step ``t``."""
@@ -207,9 +206,8 @@ class GraspAndCarry:
         )
         if self.estimator.new_frame:
             self._track_stillness()
-        if self._last_t is not None and t - self._last_t > 1:
+        if self.estimator.skipped_steps:
             self._resume_after_pause(t, time_s)
-        self._last_t = t
 
         if self.phase is Phase.APPROACH and self._grasp is None:
             self._start_approach(t, time_s, tips, pose)
@@ -286,10 +284,11 @@ class GraspAndCarry:
         re-plans from the reference where it stopped (the hold kept the fingertips there,
         so the target does not jump); an approach starts again from the fingertips.
         """
-        if (t - self._last_t) * robot.CONTROL_DT_S <= self.config.replan_after_pause_s:
+        paused_t = t - self.estimator.skipped_steps - 1  # the last step we were called at
+        if (t - paused_t) * robot.CONTROL_DT_S <= self.config.replan_after_pause_s:
             return
         if self.phase is Phase.CARRY:
-            paused_at, _, _ = self._plan.evaluate(self._last_t * robot.CONTROL_DT_S)
+            paused_at, _, _ = self._plan.evaluate(paused_t * robot.CONTROL_DT_S)
             self._plan = CarryPlan(self.trajectory, time_s, paused_at, self.config.timing)
         elif self.phase is Phase.APPROACH:
             self._grasp = None
