@@ -152,6 +152,15 @@ def test_figures_are_written(tmp_path):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
+def test_capacity_writes_its_table(tmp_path):
+    proc = cli("capacity", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    table = (tmp_path / "capacity.md").read_text()
+    assert table.count("| face centres |") == 9 and "best of" not in table
+    assert len(json.loads((tmp_path / "capacity.json").read_text())) == 9
+    assert_bad_input(cli("capacity", "--search", "-1"), "--search must be ≥ 0")
+
+
 def test_help_lists_commands():
     proc = cli("--help")
     assert proc.returncode == 0

@@ -1,5 +1,5 @@
-"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, train, export-actor,
-replay, run, plot-log, bench, calibrate, figures.
+"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, capacity, train,
+export-actor, replay, run, plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -330,6 +330,22 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_capacity(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.capacity_map import (
+        capacity_markdown,
+        capacity_table,
+        write_capacity,
+    )
+
+    if args.search < 0:
+        raise CliInputError(f"--search must be ≥ 0, got {args.search}")
+    rows = capacity_table(search=args.search, seed=args.seed)
+    write_capacity(rows, Path(args.out))
+    print(capacity_markdown(rows), end="")
+    print(f"written: {Path(args.out) / 'capacity.md'}")
+    return 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     import dataclasses
 
@@ -520,6 +536,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps", type=int, default=40_000, help="ticks of the grasp-and-carry run (default 40000)"
     )
     cal.set_defaults(func=cmd_calibrate)
+
+    cap = sub.add_parser(
+        "capacity", help="heaviest cube the torque limits let the fingers hold, over the arena"
+    )
+    cap.add_argument(
+        "--search", type=int, default=0, help="also the best of N random contact actions (slow)"
+    )
+    cap.add_argument("--seed", type=int, default=0, help="seed of the random actions")
+    cap.add_argument("--out", default="capacity", help="output folder (default capacity/)")
+    cap.set_defaults(func=cmd_capacity)
 
     tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")
     _add_dataclass_options(tr, TrainOptions)

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
+from trifinger_hrl import robot
+
 _FORCE_ROWS = np.hstack([np.eye(3)] * 3)
 OPPOSED_COS = -0.9  # two inward normals this anti-parallel press against each other
 
@@ -48,6 +50,27 @@ def grasp_matrix(contact_points_world: np.ndarray, cube_center_world: np.ndarray
         ]
     )  # [row, column-in-block, finger]
     return np.vstack([_FORCE_ROWS, torque_rows.transpose(0, 2, 1).reshape(3, 9)])
+
+
+def motor_constraints(
+    jacobians: np.ndarray,
+    gravity_Nm: np.ndarray,
+    torque_bound_Nm: float = robot.TORQUE_LIMIT_NM,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``A f ≤ b`` (18 rows) for ``|J_iᵀ f_i + g_i| ≤ torque_bound_Nm`` on every joint.
+
+    ``jacobians``: the tips' (3, 3, 3) blocks; ``f_i`` is the force finger ``i``
+    applies to the cube, so its motors produce ``J_iᵀ f_i`` on top of gravity.
+    """
+    rows = np.zeros((18, 9))
+    bounds = np.empty(18)
+    g = np.asarray(gravity_Nm, dtype=float).reshape(3, 3)
+    for i in range(3):
+        rows[6 * i : 6 * i + 3, 3 * i : 3 * i + 3] = jacobians[i].T
+        rows[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = -jacobians[i].T
+        bounds[6 * i : 6 * i + 3] = torque_bound_Nm - g[i]
+        bounds[6 * i + 3 : 6 * i + 6] = torque_bound_Nm + g[i]
+    return rows, bounds
 
 
 def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -80,3 +80,28 @@ class TriFingerKinematics:
     def gravity(self, q_rad: np.ndarray) -> np.ndarray:
         """Joint torques g(q) that hold the fingers against gravity [N·m]."""
         return pin.computeGeneralizedGravity(self.model, self.data, q_rad).copy()
+
+    def inverse(
+        self,
+        tip_targets_world: np.ndarray,
+        q_start_rad: np.ndarray = robot.JOINT_POS_DEFAULT_RAD,
+        iterations: int = 100,
+        tolerance_m: float = 1e-6,
+    ) -> np.ndarray:
+        """Joint positions [rad] (9,) that put the tips at ``tip_targets_world`` (3, 3).
+
+        Damped Newton steps ``Δq_i = M_i (x_ref,i − x_i)`` (``dls_matrix``), kept inside
+        the joint limits; the best reachable pose when a target is out of reach.
+        """
+        q = np.array(q_start_rad, dtype=float)
+        for _ in range(iterations):
+            tips, jacobians = self.tips_and_jacobians(q)
+            error = np.asarray(tip_targets_world) - tips
+            if np.abs(error).max() < tolerance_m:
+                break
+            q = np.clip(
+                q + apply_blocks(dls_matrix(jacobians), error),
+                robot.JOINT_POS_LOW_RAD,
+                robot.JOINT_POS_HIGH_RAD,
+            )
+        return q

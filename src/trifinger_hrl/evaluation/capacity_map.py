@@ -1,0 +1,135 @@
+"""Where in the arena, and for which cube, a still grasp is possible at all.
+
+For goal-like cube positions (radius × heading × height, yaw 0) and a few tip–cube
+friction coefficients, ``control.grasp_capacity.holdable_mass`` gives the heaviest
+cube the torque limits allow at the planner's contacts: the heuristic's face centres
+(action 0) and, with ``search > 0``, the best of those and ``search`` random planner
+actions (a sampled upper bound over the contact space). ``trifinger-hrl capacity`` writes the table.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.atomic import write_text_atomic
+from trifinger_hrl.control.grasp_capacity import holdable_mass
+from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.geometry import rot_z
+from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+
+#: tip–cube μ: nominal (cube 1.0 × tip 0.5 in both simulators), cube friction ×0.75, ×0.5
+FRICTION_COEFFICIENTS = (0.5, 0.375, 0.25)
+HEIGHTS_M = (robot.CUBE_WIDTH_M / 2 + 0.001, 0.065, robot.GOAL_MAX_HEIGHT_M)
+RADII_M = (0.0, 0.05, 0.10, robot.GOAL_MAX_XY_RADIUS_M)
+HEADINGS_RAD = tuple(np.deg2rad(np.arange(0, 360, 45)))
+MASS_SCALES = (1.0, 1.4, 1.8)
+REACH_TOLERANCE_M = 1e-3
+
+
+@dataclass(frozen=True)
+class CapacityRow:
+    friction_coefficient: float
+    height_m: float
+    contacts: str  # "face centres" or "best of N + centres"
+    reachable: int  # positions where the tips reach the contacts (the statistics' count)
+    positions: int
+    min_g: float
+    median_g: float
+    max_g: float
+    #: fraction of positions at which a cube of ``MASS_SCALES[k]`` × 94 g can be held
+    holdable_fraction: tuple[float, ...]
+
+
+def _positions(height_m: float) -> list[np.ndarray]:
+    points = []
+    for radius in RADII_M:
+        for heading in HEADINGS_RAD if radius > 0 else (0.0,):
+            points.append(
+                np.array([radius * math.cos(heading), radius * math.sin(heading), height_m])
+            )
+    return points
+
+
+def _mass_kg(kinematics, center, action, mu) -> float:
+    """Holdable mass, or NaN where inverse kinematics leaves a tip over 1 mm off."""
+    contacts = contacts_from_action(action, 0.0)
+    points, outward = contacts.in_world(center, rot_z(0.0))
+    capacity = holdable_mass(kinematics, points, -outward, center, mu)
+    return capacity.holdable_mass_kg if capacity.tip_pos_error_m < REACH_TOLERANCE_M else math.nan
+
+
+def _best_mass_kg(kinematics, center, actions, mu) -> float:
+    """The largest holdable mass over ``actions`` (NaN where none reaches)."""
+    masses = [_mass_kg(kinematics, center, a, mu) for a in actions]
+    reached = [m for m in masses if math.isfinite(m)]
+    return max(reached) if reached else math.nan
+
+
+def capacity_table(search: int = 0, seed: int = 0) -> list[CapacityRow]:
+    """One row per friction coefficient × height × contact choice."""
+    kinematics = TriFingerKinematics()
+    rng = np.random.default_rng(seed)
+    rows = []
+    for mu in FRICTION_COEFFICIENTS:
+        for height in HEIGHTS_M:
+            centres = _positions(height)
+            choices = [("face centres", [np.zeros(ACTION_DIM)])]
+            if search > 0:
+                searched = [np.zeros(ACTION_DIM), *rng.uniform(-1, 1, (search, ACTION_DIM))]
+                choices.append((f"best of {search} + centres", searched))
+            for label, actions in choices:
+                masses = np.array([_best_mass_kg(kinematics, c, actions, mu) for c in centres])
+                masses = masses[np.isfinite(masses)]
+                fractions = tuple(
+                    float(np.mean(masses >= s * robot.CUBE_MASS_KG)) for s in MASS_SCALES
+                )
+                rows.append(
+                    CapacityRow(
+                        mu,
+                        height,
+                        label,
+                        len(masses),
+                        len(centres),
+                        1000 * float(masses.min()),
+                        1000 * float(np.median(masses)),
+                        1000 * float(masses.max()),
+                        fractions,
+                    )
+                )
+    return rows
+
+
+def capacity_markdown(rows: list[CapacityRow]) -> str:
+    scales = " | ".join(f"holds ×{s:g}" for s in MASS_SCALES)
+    lines = [
+        f"Holdable cube mass [g] over {len(_positions(0.0))} cube positions per height "
+        f"(radius {', '.join(f'{r:.3f}' for r in RADII_M)} m × 8 headings, yaw 0), "
+        f"torque limit {robot.TORQUE_LIMIT_NM} N·m; "
+        f"nominal cube {1000 * robot.CUBE_MASS_KG:.0f} g.",
+        "",
+        "Statistics are over the positions the tips reach (within 1 mm); the rest are",
+        "out of reach of those contacts at yaw 0.",
+        "",
+        f"| tip–cube μ | height [m] | contacts | reached | min | median | max | {scales} |",
+        "|---:|---:|---|---:|---:|---:|---:|" + "---:|" * len(MASS_SCALES),
+    ]
+    for r in rows:
+        held = " | ".join(f"{100 * f:.0f} %" for f in r.holdable_fraction)
+        lines.append(
+            f"| {r.friction_coefficient:g} | {r.height_m:.4f} | {r.contacts} "
+            f"| {r.reachable}/{r.positions} | {r.min_g:.0f} "
+            f"| {r.median_g:.0f} | {r.max_g:.0f} | {held} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_capacity(rows: list[CapacityRow], out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out_dir / "capacity.md", capacity_markdown(rows))
+    write_text_atomic(out_dir / "capacity.json", json.dumps([asdict(r) for r in rows], indent=1))
