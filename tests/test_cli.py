@@ -157,7 +157,9 @@ def test_capacity_writes_its_table(tmp_path):
     assert proc.returncode == 0, proc.stderr
     table = (tmp_path / "capacity.md").read_text()
     assert table.count("| face centres |") == 9 and "best of" not in table
-    assert len(json.loads((tmp_path / "capacity.json").read_text())) == 9
+    rows = json.loads((tmp_path / "capacity.json").read_text())
+    assert len(rows) == 9 and all(len(row["masses_g"]) == 25 for row in rows)
+    assert (tmp_path / "capacity.png").stat().st_size > 20_000
     assert_bad_input(cli("capacity", "--search", "-1"), "--search must be ≥ 0")
 
 

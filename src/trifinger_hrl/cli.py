@@ -340,9 +340,9 @@ def cmd_capacity(args: argparse.Namespace) -> int:
     if args.search < 0:
         raise CliInputError(f"--search must be ≥ 0, got {args.search}")
     rows = capacity_table(search=args.search, seed=args.seed)
-    write_capacity(rows, Path(args.out))
+    written = write_capacity(rows, Path(args.out))
     print(capacity_markdown(rows), end="")
-    print(f"written: {Path(args.out) / 'capacity.md'}")
+    print(f"written: {', '.join(str(path) for path in written)}")
     return 0
 
 

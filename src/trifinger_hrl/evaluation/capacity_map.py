@@ -44,9 +44,12 @@ class CapacityRow:
     max_g: float
     #: fraction of positions at which a cube of ``MASS_SCALES[k]`` × 94 g can be held
     holdable_fraction: tuple[float, ...]
+    #: holdable mass [g] at each of ``cube_positions(height_m)``, NaN where out of reach
+    masses_g: tuple[float, ...]
 
 
-def _positions(height_m: float) -> list[np.ndarray]:
+def cube_positions(height_m: float) -> list[np.ndarray]:
+    """The map's cube centres [m] at one height: the centre, then radius × heading."""
     points = []
     for radius in RADII_M:
         for heading in HEADINGS_RAD if radius > 0 else (0.0,):
@@ -78,14 +81,14 @@ def capacity_table(search: int = 0, seed: int = 0) -> list[CapacityRow]:
     rows = []
     for mu in FRICTION_COEFFICIENTS:
         for height in HEIGHTS_M:
-            centres = _positions(height)
+            centres = cube_positions(height)
             choices = [("face centres", [np.zeros(ACTION_DIM)])]
             if search > 0:
                 searched = [np.zeros(ACTION_DIM), *rng.uniform(-1, 1, (search, ACTION_DIM))]
                 choices.append((f"best of {search} + centres", searched))
             for label, actions in choices:
-                masses = np.array([_best_mass_kg(kinematics, c, actions, mu) for c in centres])
-                masses = masses[np.isfinite(masses)]
+                per_position = [_best_mass_kg(kinematics, c, actions, mu) for c in centres]
+                masses = np.array([m for m in per_position if math.isfinite(m)])
                 fractions = tuple(
                     float(np.mean(masses >= s * robot.CUBE_MASS_KG)) for s in MASS_SCALES
                 )
@@ -100,6 +103,7 @@ def capacity_table(search: int = 0, seed: int = 0) -> list[CapacityRow]:
                         1000 * float(np.median(masses)),
                         1000 * float(masses.max()),
                         fractions,
+                        tuple(1000 * m for m in per_position),
                     )
                 )
     return rows
@@ -108,7 +112,7 @@ def capacity_table(search: int = 0, seed: int = 0) -> list[CapacityRow]:
 def capacity_markdown(rows: list[CapacityRow]) -> str:
     scales = " | ".join(f"holds ×{s:g}" for s in MASS_SCALES)
     lines = [
-        f"Holdable cube mass [g] over {len(_positions(0.0))} cube positions per height "
+        f"Holdable cube mass [g] over {len(cube_positions(0.0))} cube positions per height "
         f"(radius {', '.join(f'{r:.3f}' for r in RADII_M)} m × 8 headings, yaw 0), "
         f"torque limit {robot.TORQUE_LIMIT_NM} N·m; "
         f"nominal cube {1000 * robot.CUBE_MASS_KG:.0f} g.",
@@ -129,7 +133,68 @@ def capacity_markdown(rows: list[CapacityRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_capacity(rows: list[CapacityRow], out_dir: Path) -> None:
+def _json_row(row: CapacityRow) -> dict:
+    data = asdict(row)
+    data["masses_g"] = [m if math.isfinite(m) else None for m in row.masses_g]  # null: no reach
+    return data
+
+
+def write_capacity(rows: list[CapacityRow], out_dir: Path) -> list[Path]:
+    """``capacity.md``, ``capacity.json`` and one top-view PNG per contact choice."""
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "capacity.md", capacity_markdown(rows))
-    write_text_atomic(out_dir / "capacity.json", json.dumps([asdict(r) for r in rows], indent=1))
+    write_text_atomic(out_dir / "capacity.json", json.dumps([_json_row(r) for r in rows], indent=1))
+    written = [out_dir / "capacity.md", out_dir / "capacity.json"]
+    for index, label in enumerate(dict.fromkeys(r.contacts for r in rows)):
+        path = out_dir / ("capacity.png" if index == 0 else "capacity_best.png")
+        written.append(plot_capacity([r for r in rows if r.contacts == label], path, label))
+    return written
+
+
+def plot_capacity(rows: list[CapacityRow], path: Path, label: str) -> Path:
+    """Top views, one per friction coefficient (columns) and height (rows), of the
+    holdable mass [g] at each cube position, coloured by which of the map's cubes
+    (×1, ×1.4, ×1.8) it can hold; × marks positions out of reach."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    mus = list(dict.fromkeys(r.friction_coefficient for r in rows))
+    heights = list(dict.fromkeys(r.height_m for r in rows))
+    fig, axes = plt.subplots(
+        len(heights), len(mus), figsize=(3.2 * len(mus), 3.0 * len(heights)), squeeze=False
+    )
+    # colour bands: what each cube of the robustness map needs (×1, ×1.4, ×1.8 of 94 g)
+    needed_g = [1000 * scale * robot.CUBE_MASS_KG for scale in MASS_SCALES]
+    bounds = [0.0, *needed_g, 1000.0]
+    colours = matplotlib.colors.ListedColormap(["#d7301f", "#fc8d59", "#fee08b", "#91cf60"])
+    norm = matplotlib.colors.BoundaryNorm(bounds, colours.N)
+    image = None
+    for row in rows:
+        ax = axes[heights.index(row.height_m), mus.index(row.friction_coefficient)]
+        xy = np.array(cube_positions(row.height_m))[:, :2]
+        masses = np.array(row.masses_g)
+        reached = np.isfinite(masses)
+        image = ax.scatter(
+            xy[reached, 0], xy[reached, 1], c=masses[reached], cmap=colours, norm=norm,
+            s=170, edgecolors="k", linewidths=0.5,
+        )  # fmt: skip
+        for (x, y), mass in zip(xy[reached], masses[reached], strict=True):
+            ax.annotate(f"{mass:.0f}", (x, y), ha="center", va="center", fontsize=6)
+        ax.scatter(xy[~reached, 0], xy[~reached, 1], marker="x", c="0.5", s=40)
+        ax.add_patch(plt.Circle((0, 0), robot.ARENA_RADIUS_M, fill=False, color="0.6"))
+        ax.set_xlim(-0.2, 0.2)
+        ax.set_ylim(-0.2, 0.2)
+        ax.set_aspect("equal")
+        ax.set_title(f"μ {row.friction_coefficient:g}, z {1000 * row.height_m:.1f} mm", fontsize=9)
+        ax.tick_params(labelsize=7)
+    bar = fig.colorbar(image, ax=axes, shrink=0.6, ticks=needed_g)
+    labels = [f"{g:.0f} g (×{s:g})" for g, s in zip(needed_g, MASS_SCALES, strict=True)]
+    bar.ax.set_yticklabels(labels)
+    bar.set_label("holdable mass; the ticks: the map's cubes")
+    fig.suptitle(f"Heaviest cube the torque limits allow, contacts: {label} (x, y [m])")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
