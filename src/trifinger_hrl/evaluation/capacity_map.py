@@ -4,7 +4,8 @@ For goal-like cube positions (radius × heading × height, yaw 0) and a few tip�
 friction coefficients, ``control.grasp_capacity.holdable_mass`` gives the heaviest
 cube the torque limits allow at the planner's contacts: the heuristic's face centres
 (action 0) and, with ``search > 0``, the best of those and ``search`` random planner
-actions (a sampled upper bound over the contact space). ``trifinger-hrl capacity`` writes the table.
+actions (a sampled upper bound over the contact space). ``trifinger-hrl capacity``
+writes the table and the top views.
 """
 
 from __future__ import annotations
