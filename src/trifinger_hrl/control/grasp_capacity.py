@@ -51,8 +51,9 @@ def holdable_mass(
     """The LP above for contacts in the world frame (tip centres ``tip_radius_m`` outside)."""
     points = np.asarray(contact_points_world, dtype=float)
     normals = np.asarray(inward_normals, dtype=float)
-    q = kinematics.inverse(points - normals * tip_radius_m)
-    tip_error = float(np.abs(kinematics.tip_positions(q) - (points - normals * tip_radius_m)).max())
+    tip_targets = points - normals * tip_radius_m
+    q = kinematics.inverse(tip_targets)
+    tip_error = float(np.abs(kinematics.tip_positions(q) - tip_targets).max())
     qp = GraspForceQP(
         GraspQPConfig(
             friction_coefficient=friction_coefficient,

@@ -35,18 +35,46 @@ REACH_TOLERANCE_M = 1e-3
 
 @dataclass(frozen=True)
 class CapacityRow:
+    """One friction coefficient × height × contact choice; the statistics are over the
+    positions the tips reach."""
+
     friction_coefficient: float
     height_m: float
     contacts: str  # "face centres" or "best of N + centres"
-    reachable: int  # positions where the tips reach the contacts (the statistics' count)
-    positions: int
-    min_g: float
-    median_g: float
-    max_g: float
-    #: fraction of positions at which a cube of ``MASS_SCALES[k]`` × 94 g can be held
-    holdable_fraction: tuple[float, ...]
     #: holdable mass [g] at each of ``cube_positions(height_m)``, NaN where out of reach
     masses_g: tuple[float, ...]
+
+    @property
+    def reached_g(self) -> np.ndarray:
+        """Holdable masses [g] of the positions the tips reach."""
+        masses = np.array(self.masses_g)
+        return masses[np.isfinite(masses)]
+
+    @property
+    def reachable(self) -> int:
+        return len(self.reached_g)
+
+    @property
+    def positions(self) -> int:
+        return len(self.masses_g)
+
+    @property
+    def min_g(self) -> float:
+        return float(self.reached_g.min())
+
+    @property
+    def median_g(self) -> float:
+        return float(np.median(self.reached_g))
+
+    @property
+    def max_g(self) -> float:
+        return float(self.reached_g.max())
+
+    @property
+    def holdable_fraction(self) -> tuple[float, ...]:
+        """Fraction of reached positions at which a cube of ``MASS_SCALES[k]`` × 94 g holds."""
+        reached = self.reached_g
+        return tuple(float(np.mean(reached >= 1000 * s * robot.CUBE_MASS_KG)) for s in MASS_SCALES)
 
 
 def cube_positions(height_m: float) -> list[np.ndarray]:
@@ -88,25 +116,8 @@ def capacity_table(search: int = 0, seed: int = 0) -> list[CapacityRow]:
                 searched = [np.zeros(ACTION_DIM), *rng.uniform(-1, 1, (search, ACTION_DIM))]
                 choices.append((f"best of {search} + centres", searched))
             for label, actions in choices:
-                per_position = [_best_mass_kg(kinematics, c, actions, mu) for c in centres]
-                masses = np.array([m for m in per_position if math.isfinite(m)])
-                fractions = tuple(
-                    float(np.mean(masses >= s * robot.CUBE_MASS_KG)) for s in MASS_SCALES
-                )
-                rows.append(
-                    CapacityRow(
-                        mu,
-                        height,
-                        label,
-                        len(masses),
-                        len(centres),
-                        1000 * float(masses.min()),
-                        1000 * float(np.median(masses)),
-                        1000 * float(masses.max()),
-                        fractions,
-                        tuple(1000 * m for m in per_position),
-                    )
-                )
+                masses_g = tuple(1000 * _best_mass_kg(kinematics, c, actions, mu) for c in centres)
+                rows.append(CapacityRow(mu, height, label, masses_g))
     return rows
 
 
@@ -135,9 +146,10 @@ def capacity_markdown(rows: list[CapacityRow]) -> str:
 
 
 def _json_row(row: CapacityRow) -> dict:
+    derived = ("reachable", "positions", "min_g", "median_g", "max_g", "holdable_fraction")
     data = asdict(row)
-    data["masses_g"] = [m if math.isfinite(m) else None for m in row.masses_g]  # null: no reach
-    return data
+    masses = [m if math.isfinite(m) else None for m in data.pop("masses_g")]  # null: no reach
+    return {**data, **{name: getattr(row, name) for name in derived}, "masses_g": masses}
 
 
 def write_capacity(rows: list[CapacityRow], out_dir: Path) -> list[Path]:
