@@ -12,7 +12,8 @@ from trifinger_hrl.control.joint_control import (
     tip_velocities,
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics
-from trifinger_hrl.control.quintic import QuinticPath, quintic_scaling
+from trifinger_hrl.control.quintic import check_durations, quintic_path, quintic_scaling
+from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 
 RNG = np.random.default_rng(42)
 
@@ -41,23 +42,32 @@ def test_quintic_boundary_conditions():
 
 
 def test_quintic_derivatives_match_finite_differences():
-    path = QuinticPath(np.zeros((3, 3)), RNG.normal(size=(3, 3)), 1.3, start_time_s=0.2)
+    """A batch of two paths with their own start times and durations, (2, 3, 3) points."""
+    start, end = np.zeros((2, 3, 3)), RNG.normal(size=(2, 3, 3))
+    duration_s, begin_s = np.array([1.3, 0.7]), np.array([0.2, 0.5])
     h = 1e-6
-    for t in np.linspace(0.25, 1.45, 7):
-        p, v, a = path.evaluate(t)
-        p_plus, v_plus, _ = path.evaluate(t + h)
-        p_minus, v_minus, _ = path.evaluate(t - h)
+
+    def path(t):
+        return quintic_path(start, end, duration_s, begin_s, t)
+
+    for t in np.linspace(0.55, 1.45, 7):
+        p, v, a = path(t)
+        p_plus, v_plus, _ = path(t + h)
+        p_minus, v_minus, _ = path(t - h)
         np.testing.assert_allclose(v, (p_plus - p_minus) / (2 * h), atol=1e-6)
         np.testing.assert_allclose(a, (v_plus - v_minus) / (2 * h), atol=1e-5)
-    np.testing.assert_allclose(path.evaluate(1.5)[0], path.end)
-    assert path.done(1.5) and not path.done(1.4)
+    np.testing.assert_allclose(path(1.5)[0], end)
+    np.testing.assert_allclose(path(1.25)[0][1], end[1])  # the second ended at 1.2 s
+    assert not np.allclose(path(1.25)[0][0], end[0])
 
 
-def test_quintic_rejects_bad_input():
-    with pytest.raises(ValueError, match="duration must be positive"):
-        QuinticPath(np.zeros(3), np.ones(3), 0.0)
-    with pytest.raises(ValueError, match="differ in shape"):
-        QuinticPath(np.zeros(3), np.ones(2), 1.0)
+def test_path_durations_are_checked_where_paths_are_made():
+    check_durations("d", [0.1, 2.0])
+    for bad in ([0.0], [1.0, -1.0], [np.inf]):
+        with pytest.raises(ValueError, match="d must be positive"):
+            check_durations("d", bad)
+    with pytest.raises(ValueError, match="approach_leg_s"):
+        SkillConfig(approach_leg_s=(0.7, 0.0, 0.3))
 
 
 # -- kinematics and dynamics ---------------------------------------------------------------

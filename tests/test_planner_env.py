@@ -94,7 +94,7 @@ def test_planner_policy_uses_its_action_at_the_grasp(trajectory):
         policy, trajectory, make_platform("pybullet"), 1500, safety_config=SIMULATION_SAFETY
     )
     assert len(calls) == 1 and calls[0].shape == (OBS_DIM,)
-    offsets = policy.skills._grasp.tip_offsets_world
+    offsets = policy.skills._tip_offsets[0]
     height_m = LEARNED_ACTION_SCALE * USABLE_FRACTION * robot.CUBE_WIDTH_M / 2  # 9.75 mm
     np.testing.assert_allclose(offsets[:, 2], height_m, atol=5e-4)
 
@@ -114,5 +114,5 @@ def test_shipped_sac_policy_acts_in_an_episode(trajectory, name, kind):
     assert result.drops == 0
     assert policy.status in ("grasp", "carry")
     # the shipped model chose these contacts, not the heuristic face centres
-    assert np.any(policy.action != 0.0)
-    assert np.all(np.abs(policy.action) <= 1.0)
+    assert np.any(policy.actions[0] != 0.0)
+    assert np.all(np.abs(policy.actions[0]) <= 1.0)

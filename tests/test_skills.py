@@ -8,8 +8,8 @@ from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeStateEstimator
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
-from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming, segment_duration_s
-from trifinger_hrl.skills.grasp_and_carry import Phase, SkillConfig
+from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming, segment_duration_s
+from trifinger_hrl.skills.grasp_and_carry import APPROACH, PHASES, Phase, SkillConfig
 from trifinger_hrl.task import parse_trajectory
 
 TRAJECTORY = parse_trajectory(
@@ -30,14 +30,26 @@ def test_estimator_follows_the_fingertips_between_frames():
             frame_pos, frame_stamp = captured.mean(axis=0) + cube_offset, float(t)
         if frame_pos is None:
             frame_pos, frame_stamp = moving_tips.mean(axis=0) + cube_offset, 0.0
-        estimate = estimator.update(t, frame_pos, frame_stamp, moving_tips, held=t > 200)
+        estimate = one_update(estimator, t, frame_pos, frame_stamp, moving_tips, t > 200)
     truth = moving_tips.mean(axis=0) + cube_offset
     np.testing.assert_allclose(estimate, truth, atol=1e-4)
     # the delayed camera alone would be ~9 mm behind
     assert np.linalg.norm(frame_pos - truth) > 0.008
     assert np.array_equal(
-        estimator.update(1000, frame_pos, frame_stamp, moving_tips, held=False), frame_pos
+        one_update(estimator, 1000, frame_pos, frame_stamp, moving_tips, False), frame_pos
     )
+
+
+def one_update(estimator, t, frame_pos, stamp, tips, held, confidence=1.0):
+    """``estimator.update`` of a one-episode estimator, on one episode's arrays."""
+    return estimator.update(
+        t,
+        np.asarray(frame_pos)[None],
+        np.array([stamp]),
+        tips[None],
+        np.array([held]),
+        np.array([confidence]),
+    )[0]
 
 
 def test_estimator_ignores_frames_tracked_with_low_confidence():
@@ -49,30 +61,36 @@ def test_estimator_ignores_frames_tracked_with_low_confidence():
         stamp = float(t // 100)
         bad = stamp == 3.0  # the fourth frame is a misdetection
         frame = misdetected if bad else cube
-        expected = clean.update(t, cube, stamp, tips, held=t > 150)
-        estimate = flawed.update(t, frame, stamp, tips, held=t > 150, confidence=0.3 if bad else 1)
+        expected = one_update(clean, t, cube, stamp, tips, t > 150)
+        estimate = one_update(flawed, t, frame, stamp, tips, t > 150, 0.3 if bad else 1.0)
         np.testing.assert_allclose(estimate, expected, atol=1e-12)
-        assert not (bad and flawed.new_frame)
-    np.testing.assert_allclose(flawed.camera_position, cube)
+        assert not (bad and flawed.new_frame[0])
+    np.testing.assert_allclose(flawed.camera_position[0], cube)
 
 
 def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
     timing = CarryTiming(anticipation_s=0.14)
-    plan = CarryPlan(TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]), timing)
-    assert len(plan.segments) == 3
-    first = plan.segments[0]
-    np.testing.assert_allclose(
-        plan.evaluate(first.end_time_s + 0.1)[0], TRAJECTORY.goals_world_m[0]
-    )
-    second = plan.segments[1]
-    midpoint_s = second.start_time_s + second.duration_s / 2
+    plans = CarryPlans(2, len(TRAJECTORY), timing)
+    plans.start(1, TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]))
+    assert np.isfinite(plans.begin_s[1]).sum() == 3  # three segments
+    first_end_s = plans.begin_s[1, 0] + plans.duration_s[1, 0]
+
+    def reference(time_s):
+        return plans.evaluate(time_s, [1])[0][0]
+
+    np.testing.assert_allclose(reference(first_end_s + 0.1), TRAJECTORY.goals_world_m[0])
+    midpoint_s = plans.begin_s[1, 1] + plans.duration_s[1, 1] / 2
     assert midpoint_s == pytest.approx(5.0 - 0.14)
     np.testing.assert_allclose(
-        plan.evaluate(midpoint_s)[0], TRAJECTORY.goals_world_m[:2].mean(axis=0), atol=1e-12
+        reference(midpoint_s), TRAJECTORY.goals_world_m[:2].mean(axis=0), atol=1e-12
     )
     d = np.linalg.norm(TRAJECTORY.goals_world_m[1] - TRAJECTORY.goals_world_m[0])
-    assert second.duration_s == pytest.approx(max(0.5, 1.875 * d / timing.peak_speed_mps))
+    assert plans.duration_s[1, 1] == pytest.approx(max(0.5, 1.875 * d / timing.peak_speed_mps))
     assert segment_duration_s(np.zeros(3), np.zeros(3), timing) == timing.min_duration_s
+    np.testing.assert_allclose(reference(100.0), TRAJECTORY.goals_world_m[2])
+    # a plan started later, from elsewhere, runs on its own
+    plans.start(0, TRAJECTORY, 6.0, np.array([0.05, 0.05, 0.0325]))
+    np.testing.assert_allclose(plans.evaluate(6.0, [0])[0][0], [0.05, 0.05, 0.0325])
 
 
 def test_skill_config_rejects_unknown_mode():
@@ -89,7 +107,7 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
         TRAJECTORY,
         trifinger_hrl.make_platform("pybullet"),
         n_steps=12000,
-        on_tick=lambda tick: phases.add(policy.skills.phase),
+        on_tick=lambda tick: phases.add(PHASES[policy.skills.phase[0]]),
         safety_config=SIMULATION_SAFETY,
     )
     assert {Phase.APPROACH, Phase.GRASP, Phase.CARRY} <= phases
@@ -159,13 +177,13 @@ def _approach_again_after_release_s(noise_m: float) -> float:
     rng = np.random.default_rng(0)
     frame = robot.INITIAL_CUBE_POS_WORLD
     skills.step(0, _RobotObservation(), _CameraObservation(frame, 0.0))
-    tips = skills.kinematics.tip_positions(robot.JOINT_POS_DEFAULT_RAD)
-    skills._start_release(0.0, tips)  # as on a detected drop
+    tips = skills.kinematics.tip_positions(robot.JOINT_POS_DEFAULT_RAD[None])[0]
+    skills._start_release(0, 0.0, tips)  # as on a detected drop
     for t in range(1, 5000):
         if t % 100 == 0:  # a new frame
             frame = robot.INITIAL_CUBE_POS_WORLD + rng.normal(0.0, noise_m, 3)
         skills.step(t, _RobotObservation(), _CameraObservation(frame, t // 100 * 0.1))
-        if skills.phase is Phase.APPROACH:
+        if skills.phase[0] == APPROACH:
             return t * robot.CONTROL_DT_S
     return float("inf")
 
@@ -183,7 +201,7 @@ def test_the_state_machine_through_a_drop_without_a_simulator():
         captured_s = max(t - robot.CAMERA_DELAY_STEPS, 0) // 100 * 0.1  # the frame's time
         frame = cube if captured_s < 4.0 else cube - np.array([0.0, 0.0, 0.04])
         skills.step(t, _RobotObservation(), _CameraObservation(frame, captured_s))
-    phases = [(round(time_s, 3), phase) for time_s, phase in skills.phase_changes]
+    phases = [(round(time_s, 3), phase) for time_s, phase in skills.phase_changes[0]]
     approach_s = sum(SkillConfig().approach_leg_s)
     assert [phase for _, phase in phases] == [
         Phase.APPROACH,
@@ -198,7 +216,7 @@ def test_the_state_machine_through_a_drop_without_a_simulator():
     # 4 cm, less than lost_contact_m, so the drop is seen on the next frame
     first_s = 4.0 + robot.CAMERA_DELAY_STEPS / 1000
     assert phases[3][0] == pytest.approx(first_s + 0.1, abs=0.002)
-    assert skills.drops == 1
+    assert skills.drops[0] == 1
     # the fallen cube is still in the next frames: approach once the back-off is over
     config = SkillConfig()
     assert phases[4][0] - phases[3][0] == pytest.approx(config.release_s, abs=0.11)

@@ -134,6 +134,45 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0 if report.all_replays_verified in (True, None) else 1
 
 
+def cmd_rollout(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.rollout import BatchLine, rollout
+
+    if args.backend != "mujoco":
+        raise CliInputError(f"rollout steps batches on mujoco only, not {args.backend!r}")
+    settings = tuple(args.set)
+    load_policy(args.policy, settings)  # a bad name or setting fails before any set-up
+    batches = -(-args.episodes // args.batch)
+    done = [0]
+
+    def report(line: BatchLine) -> None:
+        done[0] += 1
+        scores = [r.score for r in line.results]
+        drops = sum(r.drops for r in line.results)
+        last = line.first_seed + len(scores) - 1
+        print(
+            f"batch {done[0]}/{batches}: seeds {line.first_seed}–{last}"
+            f"  mean score {sum(scores) / len(scores):.1f}  drops {drops}  {line.wall_s:.1f} s"
+            f"  {line.env_steps_per_s:.0f} env-steps/s",
+            flush=True,
+        )
+
+    result = rollout(
+        args.policy,
+        args.episodes,
+        args.batch,
+        n_steps=args.steps,
+        seed=args.seed,
+        dynamics=args.dynamics,
+        settings=settings,
+        progress=not args.no_progress,
+        on_batch=report,
+    )
+    print(f"episodes: {len(result.results)}")
+    print(f"mean score: {result.mean_score:.1f}")
+    print(f"env-steps/s: {result.env_steps_per_s:.0f}")
+    return 0
+
+
 def cmd_robustness(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.robustness import (
         GridError,
@@ -447,6 +486,25 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulator (default pybullet, the official one; mujoco: no replay)",
     )
     ev.set_defaults(func=cmd_evaluate)
+
+    ro = sub.add_parser("rollout", help="episodes on MuJoCo in batches run in lockstep")
+    ro.add_argument("--policy", default="default", help=f"one of: {policies}")
+    ro.add_argument("--backend", choices=SIMULATORS, default="mujoco", help="mujoco only")
+    ro.add_argument("--batch", type=int, default=64, help="episodes per batch (default 64)")
+    ro.add_argument("--episodes", type=int, default=64, help="episodes in all (default 64)")
+    ro.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    ro.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    ro.add_argument(
+        "--dynamics",
+        choices=("nominal", "perturbed"),
+        default="nominal",
+        help="perturbed: as evaluate's, drawn per trajectory seed",
+    )
+    ro.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="skill setting"
+    )
+    ro.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ro.set_defaults(func=cmd_rollout)
 
     rb = sub.add_parser(
         "robustness", help="score map over cube mass × cube friction × tracking noise"

@@ -239,6 +239,20 @@ def step_cost(trajectory: OfficialTrajectory, t: int, cube_pos_world: Sequence[f
     return float(mct.evaluate_state(trajectory, t, cube_pos_world))
 
 
+def step_costs(goal_world_m: np.ndarray, cube_pos_world_m: np.ndarray) -> np.ndarray:
+    """``step_cost`` of many steps at once: goals and positions (…, 3) → costs (…).
+
+    The official formula (``move_cube.evaluate_state``, difficulty 3) over arrays; it
+    agrees with the official function to rounding (tested).
+    """
+    from trifinger_hrl.official import move_cube
+
+    error = np.asarray(goal_world_m) - np.asarray(cube_pos_world_m)
+    xy_m = np.sqrt(error[..., 0] * error[..., 0] + error[..., 1] * error[..., 1])
+    z_m = np.abs(error[..., 2])
+    return (xy_m / (move_cube._ARENA_RADIUS * 2) + z_m / move_cube._max_height) / 2
+
+
 def episode_score(trajectory: Trajectory, cube_pos_world: np.ndarray) -> float:
     """Official score −Σ cost(t) of camera cube positions, shape (T, 3), step t = row t."""
     official = trajectory.to_official()

@@ -1,4 +1,4 @@
-"""Cube position between camera frames.
+"""Cube position between camera frames, for every episode of a batch.
 
 The camera pose arrives at 10 Hz and ``CAMERA_DELAY_STEPS`` late. While the cube
 is held, it moves rigidly with the fingertips, so::
@@ -29,66 +29,81 @@ class CubeEstimateConfig:
 
 
 class CubeStateEstimator:
-    def __init__(self, config: CubeEstimateConfig = CubeEstimateConfig()) -> None:
+    """One estimate per episode; every array has the episode as its first axis.
+
+    Attributes (read them, do not write):
+        offset: cube centre minus fingertip centroid [m] (N, 3); valid where ``held``
+            was true at the last update.
+        camera_position: latest camera position [m] of a confident frame (N, 3).
+        new_frame: (N,) true on ticks where a new confident frame arrived.
+        changed: a new frame arrived or an offset was measured on this tick (any episode).
+        skipped_steps: steps since the previous update, less one (a pause when > 0); the
+            episodes of a batch are updated together, so it is one number.
+    """
+
+    def __init__(self, n: int = 1, config: CubeEstimateConfig = CubeEstimateConfig()) -> None:
         self.config = config
-        self._history = np.zeros((config.delay_steps + 1, 3))  # ring buffer of tip centroids
-        self._offset: np.ndarray | None = None
-        self._last_t: int | None = None  # step of the last update
-        self._last_camera_pos: np.ndarray | None = None
-        self._last_timestamp: float | None = None
-        self.new_frame = False  # set on ticks where a new (confident) camera frame arrived
-        self.skipped_steps = 0  # steps since the previous update, less one (a pause when > 0)
+        self.n = n
+        self._history = np.zeros((n, config.delay_steps + 1, 3))  # ring of tip centroids
+        self.reset()
 
     def reset(self) -> None:
-        self._last_t = None
+        n = self.n
+        self._last_t: int | None = None  # step of the last update
         self.skipped_steps = 0
-        self._offset = None
-        self._last_camera_pos = None
-        self._last_timestamp = None
-
-    @property
-    def offset(self) -> np.ndarray | None:
-        """Current cube-centre-minus-fingertip-centroid offset [m], None when not held."""
-        return self._offset
-
-    @property
-    def camera_position(self) -> np.ndarray | None:
-        """Latest (delayed) camera position [m] of a confident frame."""
-        return self._last_camera_pos
+        self.offset = np.zeros((n, 3))
+        self.offset_valid = np.zeros(n, dtype=bool)
+        self.camera_position = np.full((n, 3), np.nan)
+        self._seen_frame = np.zeros(n, dtype=bool)
+        self._last_timestamp = np.full(n, np.nan)  # NaN differs from every timestamp
+        self.new_frame = np.zeros(n, dtype=bool)
+        self.changed = False
 
     def update(
         self,
         t: int,
         camera_pos_world: np.ndarray,
-        camera_timestamp: float,
+        camera_timestamp: np.ndarray,
         tip_pos_world: np.ndarray,
-        held: bool,
-        confidence: float = 1.0,
+        held: np.ndarray,
+        confidence: np.ndarray,
     ) -> np.ndarray:
-        """Estimate of the cube position at step ``t`` [m]."""
-        centroid = tip_pos_world.sum(axis=0) / 3.0
+        """Estimates of the cube positions at step ``t`` [m] (N, 3).
+
+        ``camera_pos_world`` (N, 3), ``camera_timestamp`` and ``confidence`` (N,),
+        ``tip_pos_world`` (N, 3, 3), ``held`` (N,) bool.
+        """
+        ring = self._history.shape[1]
+        centroid = tip_pos_world.sum(axis=1) / 3.0
         self.skipped_steps = 0 if self._last_t is None else max(t - self._last_t - 1, 0)
         if self.skipped_steps:
             # not called for a while (a safety hold keeps the joints still): the skipped
             # steps' centroids are this one, not what their ring slots last held
-            skipped = np.arange(self._last_t + 1, t) % len(self._history)
-            self._history[skipped] = centroid
+            skipped = np.arange(self._last_t + 1, t) % ring
+            self._history[:, skipped] = centroid[:, None]
         self._last_t = t
-        self._history[t % len(self._history)] = centroid
-        self.new_frame = camera_timestamp != self._last_timestamp and (
-            confidence >= self.config.min_confidence or self._last_camera_pos is None
-        )
-        if self.new_frame:
-            self._last_timestamp = camera_timestamp
-            self._last_camera_pos = np.array(camera_pos_world, dtype=float)
-        if not held:
-            self._offset = None
-            return self._last_camera_pos
-        if self.new_frame or self._offset is None:
-            captured = self._history[(t - self.config.delay_steps) % len(self._history)]
-            measured = self._last_camera_pos - captured
-            if self._offset is None:
-                self._offset = measured
-            else:
-                self._offset = self._offset + self.config.offset_gain * (measured - self._offset)
-        return centroid + self._offset
+        self._history[:, t % ring] = centroid
+        self.new_frame = camera_timestamp != self._last_timestamp
+        self.changed = False
+        if self.new_frame.any():
+            self.new_frame &= (confidence >= self.config.min_confidence) | ~self._seen_frame
+            self.changed = bool(self.new_frame.any())
+        if self.changed:
+            new = self.new_frame
+            self._last_timestamp = np.where(new, camera_timestamp, self._last_timestamp)
+            self.camera_position = np.where(new[:, None], camera_pos_world, self.camera_position)
+            self._seen_frame |= new
+            remeasure = held & (new | ~self.offset_valid)
+        else:
+            remeasure = held > self.offset_valid  # held, and no offset yet
+        if remeasure.any():
+            self.changed = True
+            captured = self._history[:, (t - self.config.delay_steps) % ring]
+            measured = self.camera_position - captured
+            blended = self.offset + self.config.offset_gain * (measured - self.offset)
+            offset = np.where(self.offset_valid[:, None], blended, measured)
+            self.offset = np.where(remeasure[:, None], offset, self.offset)
+        self.offset_valid = held
+        if held.all():
+            return centroid + self.offset
+        return np.where(held[:, None], centroid + self.offset, self.camera_position)

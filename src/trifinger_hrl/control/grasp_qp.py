@@ -40,16 +40,24 @@ def unopposed(inward_normals: np.ndarray) -> np.ndarray:
 
 def grasp_matrix(contact_points_world: np.ndarray, cube_center_world: np.ndarray) -> np.ndarray:
     """6×9 map from stacked contact forces [N] to the cube wrench [N, N·m] about its centre."""
-    r = np.asarray(contact_points_world) - cube_center_world  # lever arms, (3, 3)
-    zero = np.zeros(3)
-    torque_rows = np.array(
-        [
-            [zero, -r[:, 2], r[:, 1]],
-            [r[:, 2], zero, -r[:, 0]],
-            [-r[:, 1], r[:, 0], zero],
-        ]
-    )  # [row, column-in-block, finger]
-    return np.vstack([_FORCE_ROWS, torque_rows.transpose(0, 2, 1).reshape(3, 9)])
+    points = np.asarray(contact_points_world, dtype=float)[None]
+    return grasp_matrices(points, np.asarray(cube_center_world, dtype=float)[None])[0]
+
+
+_FINGER_COLUMNS = 3 * np.arange(3)
+
+
+def grasp_matrices(contact_points_world: np.ndarray, cube_center_world: np.ndarray) -> np.ndarray:
+    """``grasp_matrix`` of a batch: contacts (B, 3, 3) and centres (B, 3) → (B, 6, 9)."""
+    r = contact_points_world - cube_center_world[:, None, :]  # lever arms, (B, 3, 3)
+    grasp = np.zeros((len(r), 6, 9))
+    grasp[:, :3] = _FORCE_ROWS
+    cols = _FINGER_COLUMNS
+    # the torque rows: block i is [r_i]×, the cross-product matrix of finger i's lever arm
+    grasp[:, 3, cols + 1], grasp[:, 3, cols + 2] = -r[:, :, 2], r[:, :, 1]
+    grasp[:, 4, cols], grasp[:, 4, cols + 2] = r[:, :, 2], -r[:, :, 0]
+    grasp[:, 5, cols], grasp[:, 5, cols + 1] = -r[:, :, 1], r[:, :, 0]
+    return grasp
 
 
 def motor_constraints(
@@ -99,18 +107,11 @@ class GraspForces:
 
 
 class GraspForceQP:
-    """Solves the grasp-force QP; the friction constraints are cached per set of normals."""
+    """Solves the grasp-force QP. ``constraints`` depends only on the normals, so a
+    caller that keeps a grasp for many solves computes it once and passes it in."""
 
     def __init__(self, config: GraspQPConfig = GraspQPConfig()) -> None:
         self.config = config
-        self._cached_normals: np.ndarray | None = None
-        self._cached_constraints: tuple[np.ndarray, np.ndarray] | None = None
-
-    def _constraints_for(self, inward_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self._cached_normals is None or not np.array_equal(self._cached_normals, inward_normals):
-            self._cached_normals = np.array(inward_normals, dtype=float)
-            self._cached_constraints = self.constraints(self._cached_normals)
-        return self._cached_constraints
 
     def min_normal_forces_N(self, inward_normals: np.ndarray) -> np.ndarray:
         """(3,) the least normal force [N] of each finger (smaller where ``unopposed``)."""
@@ -144,19 +145,50 @@ class GraspForceQP:
         inward_normals: np.ndarray,
         cube_center_world: np.ndarray,
         desired_wrench: np.ndarray,
+        constraints: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> GraspForces:
-        """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility."""
-        grasp = grasp_matrix(contact_points_world, cube_center_world)
-        desired_wrench = np.asarray(desired_wrench, dtype=float)
-        weighted = grasp.copy()
-        weighted[3:] /= self.config.lever_m
-        target = desired_wrench.copy()
-        target[3:] /= self.config.lever_m
-        hessian = weighted.T @ weighted + self.config.regularisation * np.eye(9)
-        gradient = -weighted.T @ target
-        a_ineq, b_ineq = self._constraints_for(inward_normals)
-        forces = qpsolvers.solve_qp(hessian, gradient, a_ineq, b_ineq, solver="daqp")
-        if forces is None:  # numerical failure: fall back to pure squeezing
-            forces = (inward_normals * self.min_normal_forces_N(inward_normals)[:, None]).ravel()
-        residual = float(np.linalg.norm(grasp @ forces - desired_wrench))
-        return GraspForces(forces.reshape(3, 3), residual, residual <= self.config.wrench_tolerance)
+        """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility.
+
+        ``constraints``: ``self.constraints(inward_normals)``, if the caller has it.
+        """
+        normals = np.asarray(inward_normals, dtype=float)
+        forces, residual = self.solve_batch(
+            np.asarray(contact_points_world, dtype=float)[None],
+            normals[None],
+            np.asarray(cube_center_world, dtype=float)[None],
+            np.asarray(desired_wrench, dtype=float)[None],
+            [constraints or self.constraints(normals)],
+        )
+        return GraspForces(
+            forces[0], float(residual[0]), bool(residual[0] <= self.config.wrench_tolerance)
+        )
+
+    def solve_batch(
+        self,
+        contact_points_world: np.ndarray,
+        inward_normals: np.ndarray,
+        cube_center_world: np.ndarray,
+        desired_wrench: np.ndarray,
+        constraints: list[tuple[np.ndarray, np.ndarray]],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``solve`` for B grasps at once: forces (B, 3, 3) [N] and residuals (B,).
+
+        Inputs are (B, 3, 3), (B, 3, 3), (B, 3), (B, 6) and the B grasps' ``constraints``;
+        the QPs are built together and solved one by one (daqp).
+        """
+        grasp = grasp_matrices(contact_points_world, cube_center_world)
+        divisor = np.array([1.0, 1.0, 1.0] + [self.config.lever_m] * 3)
+        weighted = grasp / divisor[:, None]
+        target = desired_wrench / divisor
+        weighted_t = weighted.swapaxes(1, 2)
+        hessians = weighted_t @ weighted + self.config.regularisation * np.eye(9)
+        gradients = -(weighted_t @ target[:, :, None])[:, :, 0]
+        forces = np.empty((len(grasp), 9))
+        for k, (a_ineq, b_ineq) in enumerate(constraints):
+            solution = qpsolvers.solve_qp(hessians[k], gradients[k], a_ineq, b_ineq, solver="daqp")
+            if solution is None:  # numerical failure: fall back to pure squeezing
+                normals = inward_normals[k]
+                solution = (normals * self.min_normal_forces_N(normals)[:, None]).ravel()
+            forces[k] = solution
+        residual = np.linalg.norm((grasp @ forces[:, :, None])[:, :, 0] - desired_wrench, axis=1)
+        return forces.reshape(-1, 3, 3), residual

@@ -20,8 +20,9 @@ class TipImpedanceGains:
 
 
 def tip_velocities(jacobians: np.ndarray, dq_radps: np.ndarray) -> np.ndarray:
-    """Fingertip velocities [m/s], (3, 3), from the (3, 3, 3) block Jacobians."""
-    return np.einsum("fij,fj->fi", jacobians, dq_radps.reshape(3, 3))
+    """Fingertip velocities [m/s], (…, 3, 3), from the (…, 3, 3, 3) block Jacobians and
+    joint velocities (…, 9): any leading batch axes."""
+    return np.einsum("...fij,...fj->...fi", jacobians, dq_radps.reshape(jacobians.shape[:-1]))
 
 
 def task_space_torque(
@@ -34,10 +35,11 @@ def task_space_torque(
     gravity_Nm: np.ndarray,
     gains: TipImpedanceGains,
 ) -> np.ndarray:
-    """Joint torques [N·m] (9,) of the task-space law above."""
+    """Joint torques [N·m] (…, 9) of the task-space law above (leading axes: the batch)."""
     force = (
         gains.stiffness_N_per_m * (tip_pos_ref - tip_pos_world)
         + gains.damping_Ns_per_m * (tip_vel_ref - tip_vel_world)
         + tip_force_ff_N
     )
-    return np.einsum("fij,fi->fj", jacobians, force).ravel() + gravity_Nm
+    torque = np.einsum("...fij,...fi->...fj", jacobians, force)
+    return torque.reshape(gravity_Nm.shape) + gravity_Nm

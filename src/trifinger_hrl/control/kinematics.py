@@ -21,17 +21,20 @@ _EYE3 = np.eye(3)
 
 
 def dls_matrix(jacobians: np.ndarray, damping: float = 1e-4) -> np.ndarray:
-    """Per finger ``M_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹`` (3, 3, 3) for 3×3 blocks ``J_i``.
+    """Per finger ``M_i = J_iᵀ (J_i J_iᵀ + λ I)⁻¹`` (…, 3, 3, 3) for 3×3 blocks ``J_i``.
 
     ``(J_i J_iᵀ + λ I)`` is symmetric, so ``M_i = ((J_i J_iᵀ + λ I)⁻¹ J_i)ᵀ``: one solve.
+    Leading axes are a batch.
     """
-    gram = jacobians @ jacobians.transpose(0, 2, 1) + damping * _EYE3
-    return np.linalg.solve(gram, jacobians).transpose(0, 2, 1)
+    gram = jacobians @ jacobians.swapaxes(-1, -2) + damping * _EYE3
+    return np.linalg.solve(gram, jacobians).swapaxes(-1, -2)
 
 
 def apply_blocks(blocks: np.ndarray, per_finger: np.ndarray) -> np.ndarray:
-    """``(B_i v_i)`` for every finger, flattened to (9,): (3, 3, 3) blocks times (3, 3) rows."""
-    return (blocks @ per_finger[:, :, None]).ravel()
+    """``(B_i v_i)`` for every finger, flattened to (…, 9): (…, 3, 3, 3) blocks times
+    (…, 3, 3) rows."""
+    product = blocks @ per_finger[..., None]
+    return product.reshape(product.shape[:-3] + (robot.N_JOINTS,))
 
 
 class TriFingerKinematics:
@@ -81,6 +84,10 @@ class TriFingerKinematics:
         """Joint torques g(q) that hold the fingers against gravity [N·m]."""
         return pin.computeGeneralizedGravity(self.model, self.data, q_rad).copy()
 
+    def batch(self) -> PinocchioBatch:
+        """The same quantities over (N, 9) arrays, one pinocchio call per row."""
+        return PinocchioBatch(self)
+
     def inverse(
         self,
         tip_targets_world: np.ndarray,
@@ -105,3 +112,37 @@ class TriFingerKinematics:
                 robot.JOINT_POS_HIGH_RAD,
             )
         return q
+
+
+class PinocchioBatch:
+    """``TriFingerKinematics`` over a batch of configurations (N, 9), row by row.
+
+    It has the interface of ``ClosedFormKinematics`` and is the faster of the two for
+    one episode (the real robot's loop).
+    """
+
+    def __init__(self, kinematics: TriFingerKinematics) -> None:
+        self.kinematics = kinematics
+
+    def tip_positions(self, q_rad: np.ndarray) -> np.ndarray:
+        """(N, 3, 3) tip positions [m]."""
+        if len(q_rad) == 1:
+            return self.kinematics.tip_positions(q_rad[0])[None]
+        return np.array([self.kinematics.tip_positions(q) for q in q_rad])
+
+    def tips_and_jacobians(self, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3, 3) tip positions [m] and (N, 3, 3, 3) tip Jacobian blocks."""
+        if len(q_rad) == 1:
+            tips, jacobians = self.kinematics.tips_and_jacobians(q_rad[0])
+            return tips[None], jacobians[None]
+        tips = np.empty((len(q_rad), 3, 3))
+        jacobians = np.empty((len(q_rad), 3, 3, 3))
+        for row, q in enumerate(q_rad):
+            tips[row], jacobians[row] = self.kinematics.tips_and_jacobians(q)
+        return tips, jacobians
+
+    def gravity(self, q_rad: np.ndarray) -> np.ndarray:
+        """(N, 9) gravity torques [N·m]."""
+        if len(q_rad) == 1:
+            return self.kinematics.gravity(q_rad[0])[None]
+        return np.array([self.kinematics.gravity(q) for q in q_rad])

@@ -17,22 +17,22 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
+from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.analysis import cost_breakdown, segment_records
 from trifinger_hrl.evaluation.plots import plot_tracking
 from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
-from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
+from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
+from trifinger_hrl.planner.policies import batchable, load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import check_backend, make_platform
-from trifinger_hrl.platform.randomized import (
-    PERTURBED_DYNAMICS,
-    DynamicsSample,
-)
+from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+from trifinger_hrl.platform.randomized import DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
 
@@ -54,9 +54,6 @@ class EpisodeJob:
     keep_action_log: bool = True  # False: no action_log_XX.p (the report's action_log is "")
 
 
-DYNAMICS = ("nominal", "perturbed")
-
-
 def replay_applies(dynamics: str, backend: str) -> bool:
     """The official replay re-simulates nominal PyBullet, so it checks only those runs."""
     return dynamics == "nominal" and backend == "pybullet"
@@ -68,8 +65,8 @@ def make_episode_platform(
     backend: str = "pybullet",
     keep_action_log: bool = True,
 ):
-    """The backend's simulator, one with ``PERTURBED_DYNAMICS`` drawn from ``seed``, or
-    one with the given ``DynamicsSample``.
+    """The backend's simulator, one with ``PERTURBED_DYNAMICS`` drawn from ``seed``
+    (``episode_dynamics``), or one with the given ``DynamicsSample``.
 
     The ``"perturbed"`` draw depends on the trajectory seed only, so every policy (and
     backend) meets the same perturbation on the same trajectory. ``keep_action_log``
@@ -78,20 +75,13 @@ def make_episode_platform(
     check_backend(backend, simulators_only=True)
     if isinstance(dynamics, DynamicsSample):
         return make_platform(backend, dynamics, keep_action_log=keep_action_log)
-    if dynamics == "nominal":
-        return make_platform(backend)
-    if dynamics == "perturbed":
-        rng = np.random.default_rng([seed if seed is not None else 0, 20211])
-        return make_platform(backend, PERTURBED_DYNAMICS.sample(rng))
-    raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
+    return make_platform(backend, episode_dynamics(dynamics, seed))
 
 
 def run_job(job: EpisodeJob) -> EpisodeReport:
     """One episode, its log, its plot and its replay (runs in a worker process)."""
     trajectory = parse_trajectory_json(job.trajectory_json)
-    out_dir = Path(job.out_dir)
-    log_path = out_dir / f"action_log_{job.index:02d}.p"
-    plot_path = out_dir / f"episode_{job.index:02d}.png"
+    log_path = Path(job.out_dir) / f"action_log_{job.index:02d}.p"
     platform = make_episode_platform(job.dynamics, job.seed, job.backend, job.keep_action_log)
     result = run_episode(
         load_policy(job.policy, job.settings),
@@ -104,10 +94,44 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         platform.store_action_log(str(log_path))
     del platform  # its action log holds ~1 GB; free it before the replay loads the file
     gc.collect()
+    replay = replay_log(log_path, trajectory) if job.replay else None
+    return _report(job, trajectory, result, replay, job.keep_action_log)
+
+
+def run_batch_job(jobs: tuple[EpisodeJob, ...]) -> list[EpisodeReport]:
+    """MuJoCo episodes of one policy in lockstep (``run_batch``), in one worker process.
+
+    The batched platform keeps no action log (the official replay re-simulates on
+    PyBullet, so it could not check one anyway).
+    """
+    first = jobs[0]
+    trajectories = [parse_trajectory_json(job.trajectory_json) for job in jobs]
+    samples = [
+        job.dynamics
+        if isinstance(job.dynamics, DynamicsSample)
+        else episode_dynamics(job.dynamics, job.seed)
+        for job in jobs
+    ]
+    policy = load_policy(
+        first.policy, first.settings, n=len(jobs), kinematics=ClosedFormKinematics()
+    )
+    results = run_batch(
+        policy,
+        trajectories,
+        BatchedMujocoPlatform(samples),
+        first.n_steps,
+        safety_config=SIMULATION_SAFETY,
+    )
+    return [
+        _report(job, trajectory, result, None, action_log=False)
+        for job, trajectory, result in zip(jobs, trajectories, results, strict=True)
+    ]
+
+
+def _report(job: EpisodeJob, trajectory, result, replay, action_log: bool) -> EpisodeReport:
+    """The episode's report, with its tracking plot written beside it."""
+    plot_path = Path(job.out_dir) / f"episode_{job.index:02d}.png"
     plot_tracking(result.trace, plot_path, title=f"{job.policy}, episode {job.index}")
-    replay = None
-    if job.replay:
-        replay = replay_log(log_path, trajectory)
     recovery = recovery_stats(result.phase_changes, result.steps * robot.CONTROL_DT_S)
     return EpisodeReport(
         index=job.index,
@@ -123,7 +147,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         commands_over_limits=result.commands_over_limits,
         drops=result.drops,
         cost=cost_breakdown(result.trace, trajectory),
-        action_log=log_path.name if job.keep_action_log else "",
+        action_log=f"action_log_{job.index:02d}.p" if action_log else "",
         plot=plot_path.name,
         segments=segment_records(result.trace, trajectory, recovery.drop_s),
         recovery=recovery,
@@ -132,31 +156,58 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
     )
 
 
+#: the most MuJoCo episodes one worker runs in lockstep
+MAX_BATCH = 64
+
+
+def batches(jobs: Sequence[EpisodeJob], workers: int) -> list[tuple[EpisodeJob, ...]]:
+    """The batched MuJoCo jobs of ``jobs`` in lockstep groups: same policy, settings and
+    length, at most ``MAX_BATCH`` and at least ``workers`` groups where there are enough."""
+    groups: dict[tuple, list[EpisodeJob]] = {}
+    for job in jobs:
+        if job.backend == "mujoco" and not job.replay and batchable(job.policy):
+            groups.setdefault((job.policy, job.settings, job.n_steps), []).append(job)
+    chunks = []
+    for group in groups.values():
+        size = min(MAX_BATCH, -(-len(group) // max(1, workers)))
+        chunks += [tuple(group[i : i + size]) for i in range(0, len(group), size)]
+    return chunks
+
+
 def run_jobs(
     jobs: Sequence[EpisodeJob], workers: int, progress: bool = True, done_before: int = 0
 ) -> Iterator[tuple[EpisodeJob, EpisodeReport]]:
     """Run ``jobs`` in one pool of ``workers`` processes; yield ``(job, report)`` as each ends.
 
-    The progress bar counts ``done_before`` episodes (finished earlier) as done. On an
-    exception (Ctrl-C included) the pool stops at once: no queued episode starts.
+    MuJoCo episodes run in lockstep batches (``batches``), one batch per task; the
+    others one per task. The progress bar counts ``done_before`` episodes (finished
+    earlier) as done. On an exception (Ctrl-C included) the pool stops at once: no
+    queued task starts.
     """
     if not jobs:
         return
+    grouped = batches(jobs, workers)
+    in_batches = {id(job) for chunk in grouped for job in chunk}
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=max(1, workers), mp_context=context)
     try:
-        futures = {pool.submit(run_job, job): job for job in jobs}
+        futures = {pool.submit(run_batch_job, chunk): chunk for chunk in grouped}
+        for job in jobs:
+            if id(job) not in in_batches:
+                futures[pool.submit(run_job, job)] = (job,)
         bar = tqdm(
-            as_completed(futures),
             total=done_before + len(jobs),
             initial=done_before,
             unit="episode",
             disable=not progress,
         )
-        for future in bar:
-            report = future.result()
-            bar.set_postfix(last_score=f"{report.score:.0f}")
-            yield futures[future], report
+        for future in as_completed(futures):
+            reports = future.result()
+            reports = reports if isinstance(reports, list) else [reports]
+            bar.update(len(reports))
+            bar.set_postfix(last_score=f"{reports[-1].score:.0f}")
+            yield from zip(futures[future], reports, strict=True)
+        bar.close()
     except BaseException:
         _stop(pool)
         raise

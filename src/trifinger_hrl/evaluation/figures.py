@@ -23,7 +23,7 @@ FINGER_COLOURS = ("tab:red", "tab:green", "tab:blue")
 def plot_quintic(path: str | Path, distance_m: float = 0.1, duration_s: float = 1.0) -> Path:
     """Position, velocity and acceleration of a quintic move of ``distance_m``."""
     times = np.linspace(0.0, duration_s, 400)
-    values = np.array([quintic_scaling(t, duration_s) for t in times]) * distance_m
+    values = np.array(quintic_scaling(times, duration_s)).T * distance_m
     fig, axes = plt.subplots(1, 3, figsize=(11, 3))
     labels = ("position [m]", "velocity [m/s]", "acceleration [m/s²]")
     for ax, column, label in zip(axes, values.T, labels, strict=True):

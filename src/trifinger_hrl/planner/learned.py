@@ -23,7 +23,7 @@ taught nothing (deterministic evaluation −30 814, see README).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -36,9 +36,18 @@ from trifinger_hrl.planner.contact_space import (
 )
 from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
+from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.runtime.policy import Policy
-from trifinger_hrl.skills.grasp_and_carry import CubeView, GraspAndCarry, Phase, SkillConfig
+from trifinger_hrl.skills.grasp_and_carry import (
+    CARRY,
+    GRASP,
+    PHASES,
+    CubeView,
+    GraspAndCarry,
+    SkillConfig,
+)
+from trifinger_hrl.task import Trajectory
 
 Planner = Callable[[np.ndarray], np.ndarray]  # observation → action in [−1, 1]⁶
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -51,65 +60,117 @@ SHIPPED_MODELS = {
 
 
 class ContactPlannerPolicy(Policy):
+    """The skills with a contact planner, for ``n`` episodes at once.
+
+    ``act`` is the ``Policy`` interface of one episode (N = 1); ``reset_batch`` and
+    ``act_batch`` run N episodes in lockstep, each with its own decisions.
+    """
+
     name = "planner"
 
     def __init__(
-        self, planner: Planner | None = None, config: SkillConfig | None = None, name: str = ""
+        self,
+        planner: Planner | None = None,
+        config: SkillConfig | None = None,
+        name: str = "",
+        n: int = 1,
+        kinematics=None,
     ) -> None:
         super().__init__()
-        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig())
+        self.n = n
+        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig(), kinematics, n)
         self.planner = planner
         self.name = name or self.name
-        self.action = np.zeros(ACTION_DIM)
+        self.actions = np.zeros((n, ACTION_DIM))
 
     def reset(self, trajectory) -> None:
         super().reset(trajectory)
-        self.skills.reset(self.trajectory)
-        self.action = np.zeros(ACTION_DIM)
-        self.decision_due = True
-        self._drops_seen = 0
-        self._goal_seen = 0
+        self.reset_batch([self.trajectory])
+
+    def reset_batch(self, trajectories: Sequence[Trajectory]) -> None:
+        """Start N episodes, one trajectory each."""
+        self.trajectories = list(trajectories)
+        self.skills.reset(self.trajectories)
+        self.actions = np.zeros((self.n, ACTION_DIM))
+        self.decisions_due = np.ones(self.n, dtype=bool)
+        self._drops_seen = np.zeros(self.n, dtype=int)
+        self._total_drops_seen = 0
+        self._goal_seen = np.zeros(self.n, dtype=int)
+        goals = max(len(trajectory) for trajectory in self.trajectories)
+        # goal start steps; the padding (at least one column) never comes
+        self._switch_steps = np.full((self.n, goals + 1), np.iinfo(np.int64).max)
+        for i, trajectory in enumerate(self.trajectories):
+            self._switch_steps[i, : len(trajectory)] = trajectory.start_steps
+        self._earliest_switch = 0  # the next step at which some episode's goal changes
+
+    @property
+    def decision_due(self) -> bool:
+        """Episode 0 wants new contacts (the training environment stops here)."""
+        return bool(self.decisions_due[0])
 
     @property
     def status(self) -> str:
-        return self.skills.phase.value
+        return PHASES[self.skills.phase[0]].value
 
     @property
     def drops(self) -> int:
-        return self.skills.drops
+        return int(self.skills.drops[0])
 
     @property
     def phase_changes(self) -> list[tuple[float, str]]:
-        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes]
+        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes[0]]
 
     @property
-    def held(self) -> bool:
-        return self.skills.phase in (Phase.GRASP, Phase.CARRY)
+    def held(self) -> np.ndarray:
+        """(N,) the cube is in the fingers (grasping or carrying)."""
+        return np.isin(self.skills.phase, (GRASP, CARRY))
 
-    def observation(self, t: int, camera_observation) -> np.ndarray:
+    def observation(self, t: int, camera_observation, episode: int = 0) -> np.ndarray:
         pose = camera_observation.filtered_object_pose
-        return planner_observation(t, pose.position, pose.orientation, self.trajectory, self.held)
+        return self._observation(t, pose.position, pose.orientation, episode)
 
-    def set_action(self, action: np.ndarray) -> None:
-        """Contacts for the next grasp, as a planner action (clipped to [−1, 1])."""
+    def _observation(self, t: int, cube_pos, cube_quat, episode: int) -> np.ndarray:
+        held = bool(self.held[episode])
+        return planner_observation(t, cube_pos, cube_quat, self.trajectories[episode], held)
+
+    def set_action(self, action: np.ndarray, episode: int = 0) -> None:
+        """Contacts for the episode's next grasp, as a planner action (clipped to [−1, 1])."""
         action = np.asarray(action, dtype=float).reshape(ACTION_DIM)
         if not np.all(np.isfinite(action)):
             raise ValueError(f"planner action must be finite, got {action}")
-        self.action = np.clip(action, -1.0, 1.0)
-        self.decision_due = False
+        self.actions[episode] = np.clip(action, -1.0, 1.0)
+        self.decisions_due[episode] = False
 
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
-        if self.decision_due and self.planner is not None:
-            self.set_action(self.planner(self.observation(t, camera_observation)))
-        command = self.skills.step(t, robot_observation, camera_observation)
-        goal_next = self.trajectory.goal_index(t + 1)
-        if self.skills.drops > self._drops_seen or goal_next != self._goal_seen:
-            self._drops_seen, self._goal_seen = self.skills.drops, goal_next
-            self.decision_due = True
-        return command
+        commands = self.act_batch(
+            t,
+            RobotStates.from_observation(robot_observation),
+            CameraFrames.from_observation(camera_observation),
+        )
+        position = commands.position_rad[0]
+        return JointCommand(commands.torque_Nm[0], None if np.isnan(position[0]) else position)
 
-    def _choose_contacts(self, view: CubeView) -> Contacts:
-        return contacts_from_action(LEARNED_ACTION_SCALE * self.action, view.yaw_rad)
+    def act_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
+        """Commands of all episodes for the next tick; a planner decides where one is due."""
+        if self.planner is not None and self.decisions_due.any():
+            for i in np.flatnonzero(self.decisions_due):
+                observation = self._observation(
+                    t, camera.position_m[i], camera.orientation_xyzw[i], i
+                )
+                self.set_action(self.planner(observation), i)
+        commands = self.skills.step_batch(t, robots, camera)
+        if t + 1 >= self._earliest_switch or self.skills.total_drops != self._total_drops_seen:
+            drops = self.skills.drops
+            goal_next = (self._switch_steps <= t + 1).sum(axis=1) - 1
+            changed = (drops > self._drops_seen) | (goal_next != self._goal_seen)
+            self._drops_seen, self._total_drops_seen = drops.copy(), self.skills.total_drops
+            self._goal_seen = goal_next
+            self.decisions_due |= changed
+            self._earliest_switch = self._switch_steps[np.arange(self.n), goal_next + 1].min()
+        return commands
+
+    def _choose_contacts(self, episode: int, view: CubeView) -> Contacts:
+        return contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
 
 
 def sb3_planner(model) -> Planner:
@@ -163,10 +224,11 @@ def load_planner(path: str | Path) -> Planner:
 
 
 def learned_policy(
-    name: str, model_path: str | Path | None = None, config=None
+    name: str, model_path: str | Path | None = None, config=None, n: int = 1, kinematics=None
 ) -> ContactPlannerPolicy:
     """A ``ContactPlannerPolicy`` driven by a SAC planner: the one at ``model_path``, else
     the shipped actor of ``name`` (its ``.npz``, so torch is not imported)."""
     if model_path is None:
         model_path = (MODEL_DIR / SHIPPED_MODELS[name]).with_suffix(".npz")
-    return ContactPlannerPolicy(load_planner(model_path), config, name=name)
+    planner = load_planner(model_path)
+    return ContactPlannerPolicy(planner, config, name=name, n=n, kinematics=kinematics)

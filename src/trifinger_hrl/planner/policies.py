@@ -19,30 +19,36 @@ class UnknownPolicyError(ValueError):
     """``load_policy`` was given a name it does not know."""
 
 
-def _hold(settings: Sequence[str]) -> Policy:
+Factory = Callable[[Sequence[str], int, object], Policy]  # (settings, episodes, kinematics)
+
+
+def _hold(settings: Sequence[str], n: int, kinematics) -> Policy:
     if settings:
         raise UnknownPolicyError("policy 'hold' takes no settings")
+    if n != 1:
+        raise UnknownPolicyError("policy 'hold' runs one episode at a time")
     return HoldPolicy()
 
 
-def _heuristic(carry_mode: str) -> Callable[[Sequence[str]], Policy]:
+def _heuristic(carry_mode: str) -> Factory:
     """TP: the skill policy without a planner (fixed contacts at the face centres)."""
 
-    def make(settings: Sequence[str]) -> Policy:
+    def make(settings: Sequence[str], n: int, kinematics) -> Policy:
         config = SkillConfig(carry_mode=carry_mode).with_settings(settings)
-        return ContactPlannerPolicy(None, config, name="heuristic")
+        return ContactPlannerPolicy(None, config, name="heuristic", n=n, kinematics=kinematics)
 
     return make
 
 
-def _learned(name: str, model_path: str | None = None) -> Callable[[Sequence[str]], Policy]:
-    def make(settings: Sequence[str]) -> Policy:
-        return learned_policy(name, model_path, config=SkillConfig().with_settings(settings))
+def _learned(name: str, model_path: str | None = None) -> Factory:
+    def make(settings: Sequence[str], n: int, kinematics) -> Policy:
+        config = SkillConfig().with_settings(settings)
+        return learned_policy(name, model_path, config=config, n=n, kinematics=kinematics)
 
     return make
 
 
-_FACTORIES: dict[str, Callable[[Sequence[str]], Policy]] = {
+_FACTORIES: dict[str, Factory] = {
     "hold": _hold,
     "heuristic-position": _heuristic("position"),
     "heuristic-force": _heuristic("force"),
@@ -56,6 +62,11 @@ _ALIASES: dict[str, str] = {
 }
 
 
+def batchable(name: str) -> bool:
+    """Whether ``load_policy(name, n=N)`` works for N > 1 (every policy but ``hold``)."""
+    return resolve_policy_name(name.partition(":")[0]) != "hold"
+
+
 def known_policies() -> list[str]:
     """Names accepted by ``load_policy``, aliases included."""
     return sorted([*_FACTORIES, *_ALIASES])
@@ -66,8 +77,14 @@ def resolve_policy_name(name: str) -> str:
     return _ALIASES.get(name, name)
 
 
-def load_policy(name: str = "default", settings: Sequence[str] = ()) -> Policy:
+def load_policy(
+    name: str = "default", settings: Sequence[str] = (), n: int = 1, kinematics=None
+) -> Policy:
     """Create a fresh policy by name, optionally with ``"name=value"`` skill settings.
+
+    ``n`` > 1 makes a policy of ``n`` episodes in lockstep (``reset_batch``,
+    ``act_batch``); ``kinematics`` replaces its pinocchio kinematics (the batched
+    rollouts pass ``ClosedFormKinematics``).
 
     ``"sac:PATH"`` loads the SAC planner saved at ``PATH`` instead of the shipped one:
     an exported actor ``.npz`` (numpy only) or an SB3 model, e.g. a ``train`` output's
@@ -81,10 +98,10 @@ def load_policy(name: str = "default", settings: Sequence[str] = ()) -> Policy:
     if sep:
         if base != "sac" or not model_path:
             raise UnknownPolicyError(f"unknown policy {name!r}; only 'sac:PATH' takes a path")
-        return _learned("sac", model_path)(tuple(settings))
+        return _learned("sac", model_path)(tuple(settings), n, kinematics)
     factory = _FACTORIES.get(resolve_policy_name(name))
     if factory is None:
         raise UnknownPolicyError(
             f"unknown policy {name!r}; known policies: {', '.join(known_policies())}"
         )
-    return factory(tuple(settings))
+    return factory(tuple(settings), n, kinematics)

@@ -19,21 +19,28 @@ Each tick ``SafetyLayer.command`` asks the policy for a command and makes it saf
 - torques are clipped to ±``TORQUE_LIMIT_NM``.
 
 Every intervention is counted in ``InterventionCounts``.
+
+The layer guards N episodes at once (``command_batch``: arrays with the episode as
+first axis, one count per episode); ``command`` is the one-episode form the real
+robot runs. In a batch of N > 1, episodes that need a hold get it while the policy is
+still stepped for all of them (its paths of a held episode do not pause), and a policy
+that raises gives every episode a safe hold.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 
 ActFunction = Callable[[int, object, object], JointCommand]
+BatchActFunction = Callable[[int, RobotStates, CameraFrames], JointCommands]
 _JOINT_MID_RAD = (robot.JOINT_POS_LOW_RAD + robot.JOINT_POS_HIGH_RAD) / 2
 _JOINT_HALF_RANGE_RAD = (robot.JOINT_POS_HIGH_RAD - robot.JOINT_POS_LOW_RAD) / 2
 
@@ -57,7 +64,7 @@ SIMULATION_SAFETY = SafetyConfig(enforce_watchdog=False)
 
 @dataclass
 class InterventionCounts:
-    """Ticks on which each intervention happened."""
+    """Ticks on which each intervention happened (in one episode)."""
 
     command_over_limits: int = 0  # the policy's command left trifingerpro_limits: clipped
     joint_limit_guard: int = 0  # torque towards a joint limit removed inside the margin
@@ -69,188 +76,307 @@ class InterventionCounts:
     slow_tick: int = 0  # policy slower than slow_tick_s (last safe command repeated if enforced)
 
     def total(self) -> int:
-        return sum(asdict(self).values())
+        return sum(getattr(self, f.name) for f in fields(self))
 
     def summary(self) -> str:
-        items = [f"{name}={count}" for name, count in asdict(self).items() if count]
+        items = [f"{f.name}={getattr(self, f.name)}" for f in fields(self) if getattr(self, f.name)]
         return ", ".join(items) if items else "none"
 
 
-def _finite(*arrays) -> bool:
-    """All entries finite (a sum is NaN or inf as soon as one entry is; cheaper than isfinite)."""
-    total = 0.0
-    for values in arrays:
-        total += float(values.sum()) if isinstance(values, np.ndarray) else float(np.sum(values))
-    return math.isfinite(total)
+_COUNT_NAMES = tuple(f.name for f in fields(InterventionCounts))
+
+
+def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
+    """(N,) all entries of row i finite (a sum is NaN or inf as soon as one entry is)."""
+    total = arrays[0].sum(axis=1)
+    for values in arrays[1:]:
+        total = total + values.sum(axis=1)
+    return np.isfinite(total)
 
 
 class TrackingMonitor:
-    """Decides whether the camera's object pose can be trusted at this tick."""
+    """Decides, per episode, whether the camera's object pose can be trusted at this tick."""
 
-    def __init__(self, config: SafetyConfig) -> None:
+    def __init__(self, config: SafetyConfig, n: int = 1) -> None:
         self.config = config
         self._max_age_steps = config.max_pose_age_s / robot.CONTROL_DT_S
-        self._frame_seen_t: int | None = None  # time index at which the current frame arrived
-        self._accepted_pos: np.ndarray | None = None
-        self._accepted_stamp: float | None = None
-        self._rejected_pos: np.ndarray | None = None
-        self._last_stamp: float | None = None
-        self._ok = True
+        self._frame_seen_t = np.zeros(n, dtype=int)  # time index at which the frame arrived
+        self._accepted_pos = np.zeros((n, 3))
+        self._accepted_stamp = np.zeros(n)
+        self._accepted = np.zeros(n, dtype=bool)  # a frame was ever accepted
+        self._rejected_pos = np.zeros((n, 3))
+        self._rejected = np.zeros(n, dtype=bool)  # the last frame was rejected
+        self._last_stamp = np.full(n, np.nan)  # NaN differs from every timestamp
+        self._ok = np.ones(n, dtype=bool)
+        self._all_ok = True  # ``_ok.all()``
+        self._oldest_frame_t = 0  # ``_frame_seen_t.min()``
 
-    def ok(self, t: int, camera_observation) -> bool:
-        """Whether the pose at time index ``t`` can be used.
+    def ok(self, t: int, camera: CameraFrames, check: np.ndarray) -> np.ndarray:
+        """(N,) whether the pose at time index ``t`` can be used, for the rows in ``check``.
 
         The pose's age is counted in robot time steps since its frame first arrived
         (its timestamp changed), so it never compares the camera's clock with the
         robot's: on the robot they are different devices.
         """
-        pose = camera_observation.filtered_object_pose
-        stamp = float(camera_observation.cameras[0].timestamp)
-        position = np.asarray(pose.position, dtype=float)
-        if pose.confidence <= 0.0 or not _finite(position, pose.orientation, stamp):
-            return False
-        if stamp != self._last_stamp:  # a new frame: check it, then trust it until the next
-            self._last_stamp, self._frame_seen_t = stamp, t
-            self._ok = self._plausible(position, stamp)
-        return self._ok and t - self._frame_seen_t <= self._max_age_steps
+        stamp = camera.timestamp_s
+        position = camera.position_m
+        if (
+            np.isfinite(position.sum() + camera.orientation_xyzw.sum() + stamp.sum())
+            and (camera.confidence > 0.0).all()
+        ):
+            usable = check
+        else:
+            usable = (
+                check
+                & (camera.confidence > 0.0)
+                & _finite_rows(position, camera.orientation_xyzw, stamp[:, None])
+            )
+        new = usable & (stamp != self._last_stamp)
+        if new.any():  # a new frame: check it, then trust it until the next
+            self._last_stamp = np.where(new, stamp, self._last_stamp)
+            self._frame_seen_t = np.where(new, t, self._frame_seen_t)
+            self._ok = np.where(new, self._plausible(new, position, stamp), self._ok)
+            self._all_ok = bool(self._ok.all())
+            self._oldest_frame_t = int(self._frame_seen_t.min())
+        if self._all_ok and t - self._oldest_frame_t <= self._max_age_steps:
+            return usable  # every frame plausible and fresh
+        return usable & self._ok & (t - self._frame_seen_t <= self._max_age_steps)
 
-    def _plausible(self, position: np.ndarray, stamp: float) -> bool:
+    def _plausible(self, new: np.ndarray, position: np.ndarray, stamp: np.ndarray) -> np.ndarray:
+        """(N,) the new frames of ``new`` that are plausible; those are accepted."""
         cfg = self.config
-        if self._accepted_pos is None:
-            self._accept(position, stamp)
-            return True
-        dt = max(stamp - self._accepted_stamp, 0.0)
-        reach = cfg.max_cube_speed_mps * dt + cfg.jump_slack_m
-        agrees_with_rejected = (
-            self._rejected_pos is not None
-            and np.linalg.norm(position - self._rejected_pos) <= cfg.jump_slack_m
+        reach = cfg.max_cube_speed_mps * np.maximum(stamp - self._accepted_stamp, 0.0)
+        moved = np.linalg.norm(position - self._accepted_pos, axis=1)
+        agrees = self._rejected & (
+            np.linalg.norm(position - self._rejected_pos, axis=1) <= cfg.jump_slack_m
         )
-        if np.linalg.norm(position - self._accepted_pos) <= reach or agrees_with_rejected:
-            self._accept(position, stamp)
-            return True
-        self._rejected_pos = position
-        return False
-
-    def _accept(self, position: np.ndarray, stamp: float) -> None:
-        self._accepted_pos, self._accepted_stamp, self._rejected_pos = position, stamp, None
+        plausible = ~self._accepted | (moved <= reach + cfg.jump_slack_m) | agrees
+        accept, reject = new & plausible, new & ~plausible
+        self._accepted_pos[accept] = position[accept]
+        self._accepted_stamp[accept] = stamp[accept]
+        self._accepted |= accept
+        self._rejected[accept] = False
+        self._rejected_pos[reject] = position[reject]
+        self._rejected |= reject
+        return plausible
 
 
 class SafetyLayer:
-    def __init__(self, config: SafetyConfig = SafetyConfig()) -> None:
+    """Makes the commands of ``n`` episodes safe; counts per episode."""
+
+    def __init__(self, config: SafetyConfig = SafetyConfig(), n: int = 1) -> None:
         self.config = config
-        self.counts = InterventionCounts()
+        self.n = n
+        #: ticks of each intervention per episode, one (N,) array per ``InterventionCounts`` field
+        self.count_arrays = {name: np.zeros(n, dtype=int) for name in _COUNT_NAMES}
         #: ticks on which the policy asked finger i for a torque beyond the limit (clipped)
-        self.torque_clipped_ticks_per_finger = np.zeros(robot.N_FINGERS, dtype=int)
-        self.tracking = TrackingMonitor(config)
-        self._last_safe: JointCommand | None = None
-        self._hold_position: np.ndarray | None = None
+        self.clipped_ticks = np.zeros((n, robot.N_FINGERS), dtype=int)
+        self.tracking = TrackingMonitor(config, n)
+        self._last_torque = np.zeros((n, robot.N_JOINTS))  # the last safe command
+        self._last_position = np.full((n, robot.N_JOINTS), np.nan)
+        self._has_last = np.zeros(n, dtype=bool)
+        self._hold_position = np.zeros((n, robot.N_JOINTS))  # joint targets of a tracking hold
+        self._holding = np.zeros(n, dtype=bool)
+        self._any_holding = False
+        self._all = np.ones(n, dtype=bool)  # every episode (read-only)
+        self._all.flags.writeable = False
         self._soft_low = robot.JOINT_POS_LOW_RAD + config.joint_soft_margin_rad
         self._soft_high = robot.JOINT_POS_HIGH_RAD - config.joint_soft_margin_rad
         self._soft_mid = (self._soft_low + self._soft_high) / 2
         self._soft_half_range = (self._soft_high - self._soft_low) / 2
-        # mid and half width of every bound the stacked test in ``filter`` checks
-        torque_mid, torque_half = np.zeros(robot.N_JOINTS), np.full(9, robot.TORQUE_LIMIT_NM)
+        # mid and half width of every bound the stacked test in ``filter_batch`` checks
+        torque_half = np.full(robot.N_JOINTS, robot.TORQUE_LIMIT_NM)
         speed_half = np.full(robot.N_JOINTS, config.velocity_threshold_radps)
-        self._bounds_torque = (
-            np.concatenate((torque_mid, self._soft_mid, torque_mid)),
-            np.concatenate((torque_half, self._soft_half_range, speed_half)),
-        )
-        self._bounds_both = (
-            np.concatenate((torque_mid, _JOINT_MID_RAD, self._soft_mid, torque_mid)),
+        zero = np.zeros(robot.N_JOINTS)
+        self._bounds = (
+            np.concatenate((zero, _JOINT_MID_RAD, self._soft_mid, zero)),
             np.concatenate((torque_half, _JOINT_HALF_RANGE_RAD, self._soft_half_range, speed_half)),
         )
 
+    # -- counts ---------------------------------------------------------------------
+    def counts_of(self, episode: int) -> InterventionCounts:
+        return InterventionCounts(**{k: int(v[episode]) for k, v in self.count_arrays.items()})
+
+    @property
+    def counts(self) -> InterventionCounts:
+        """Episode 0's counts (the only one of a one-episode layer)."""
+        return self.counts_of(0)
+
+    @property
+    def torque_clipped_ticks_per_finger(self) -> np.ndarray:
+        """Episode 0's clipped-torque ticks per finger."""
+        return self.clipped_ticks[0]
+
+    # -- one episode --------------------------------------------------------------------
     def command(
         self, t: int, robot_observation, camera_observation, act: ActFunction
     ) -> JointCommand:
-        """A safe command for the next tick; never raises."""
-        q = np.asarray(robot_observation.position, dtype=float)
-        dq = np.asarray(robot_observation.velocity, dtype=float)
-        if not _finite(q, dq):
-            self.counts.bad_robot_observation += 1
-            return JointCommand(torque=np.zeros(robot.N_JOINTS))
+        """A safe command for the next tick of a one-episode layer; never raises."""
+
+        def act_batch(t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
+            command = act(t, robot_observation, camera_observation)
+            if not isinstance(command, JointCommand):
+                return JointCommands(np.full((1, 9), np.nan), np.full((1, 9), np.nan))
+            position = np.full(9, np.nan) if command.position is None else command.position
+            return JointCommands(command.torque[None], position[None])
+
+        return self.command_one(t, robot_observation, camera_observation, act_batch)
+
+    def command_one(
+        self, t: int, robot_observation, camera_observation, act: BatchActFunction
+    ) -> JointCommand:
+        """``command`` for a policy that answers arrays (``act_batch``) of one episode."""
         try:
-            tracking_ok = self.tracking.ok(t, camera_observation)
+            camera = CameraFrames.from_observation(camera_observation)
         except (AttributeError, TypeError, ValueError, IndexError):
-            tracking_ok = False
-        if not tracking_ok:
-            self.counts.tracking_lost += 1
-            return self._tracking_hold(q, dq)
-        self._hold_position = None
+            camera = CameraFrames(
+                np.full((1, 3), np.nan), np.full((1, 4), np.nan), np.zeros(1), np.zeros(1)
+            )
+        safe = self.command_batch(t, RobotStates.from_observation(robot_observation), camera, act)
+        position = safe.position_rad[0]
+        return JointCommand.trusted(safe.torque_Nm[0], None if np.isnan(position[0]) else position)
+
+    def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
+        """``filter_batch`` of one finite command."""
+        position = np.full(9, np.nan) if command.position is None else command.position
+        torque, position = self.filter_batch(
+            command.torque[None], position[None], np.asarray(q)[None], np.asarray(dq)[None]
+        )
+        return JointCommand.trusted(torque[0], None if np.isnan(position[0, 0]) else position[0])
+
+    # -- N episodes ---------------------------------------------------------------------
+    def command_batch(
+        self, t: int, robots: RobotStates, camera: CameraFrames, act: BatchActFunction
+    ) -> JointCommands:
+        """Safe commands of every episode for the next tick; never raises."""
+        counts, n = self.count_arrays, self.n
+        q, dq = robots.position_rad, robots.velocity_radps
+        observed = self._all if np.isfinite(q.sum() + dq.sum()) else _finite_rows(q, dq)
+        try:
+            fine = self.tracking.ok(t, camera, observed)  # tracked (and so observed)
+        except (AttributeError, TypeError, ValueError, IndexError):
+            fine = ~self._all
+        torque = position = None  # the holds' rows, made only when some episode needs one
+        if fine is not self._all and not fine.all():
+            torque = np.zeros((n, robot.N_JOINTS))  # a bad observation: zero torque
+            position = np.full((n, robot.N_JOINTS), np.nan)
+            lost = observed & ~fine
+            counts["bad_robot_observation"] += ~observed
+            counts["tracking_lost"] += lost
+            if lost.any():
+                torque[lost], position[lost] = self._tracking_hold(lost, q, dq)
+            if not fine.any() or n == 1:
+                return JointCommands(torque, position)
+        if self._any_holding:
+            self._holding &= ~fine
+            self._any_holding = bool(self._holding.any())
 
         start = time.perf_counter()
         try:
-            command = act(t, robot_observation, camera_observation)
+            commands = act(t, robots, camera)
         except Exception:  # noqa: BLE001  (a fault in the policy must not stop the loop)
-            self.counts.policy_error += 1
-            return self._damped_hold(dq)
+            counts["policy_error"] += fine
+            return self._with_rows(torque, position, fine, *self._damped_hold(dq[fine]))
         if time.perf_counter() - start > self.config.slow_tick_s:
-            self.counts.slow_tick += 1
+            counts["slow_tick"] += fine
             if self.config.enforce_watchdog:
-                return self._last_safe if self._last_safe is not None else self._damped_hold(dq)
-        if not isinstance(command, JointCommand) or not _finite(
-            command.torque, *(() if command.position is None else (command.position,))
-        ):
-            self.counts.bad_command += 1
-            return self._damped_hold(dq)
-        safe = self.filter(command, q, dq)
-        self._last_safe = safe
-        return safe
+                torque, position = self._with_rows(
+                    torque, position, fine, *self._damped_hold(dq[fine])
+                ).arrays()
+                last = fine & self._has_last
+                torque[last], position[last] = self._last_torque[last], self._last_position[last]
+                return JointCommands(torque, position)
+        wanted_torque, wanted_position = commands.torque_Nm, commands.position_rad
+        good = fine
+        if not np.isfinite(wanted_torque.sum() + wanted_position.sum()):
+            # some rows have no joint targets (NaN), or a bad value
+            targets = ~np.isnan(wanted_position).all(axis=1)
+            valid = _finite_rows(wanted_torque) & (~targets | _finite_rows(wanted_position))
+            bad = fine & ~valid
+            if bad.any():
+                counts["bad_command"] += bad
+                torque, position = self._with_rows(
+                    torque, position, bad, *self._damped_hold(dq[bad])
+                ).arrays()
+                good = fine & valid
+        rows = slice(None) if good is self._all or good.all() else good
+        safe = self.filter_batch(
+            wanted_torque[rows], wanted_position[rows], q[rows], dq[rows], rows
+        )
+        self._last_torque[rows], self._last_position[rows] = safe
+        self._has_last[rows] = True
+        return self._with_rows(torque, position, rows, *safe)
 
-    def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
-        """Limit guard, velocity damping and clipping of a finite command.
+    def _with_rows(self, torque, position, rows, rows_torque, rows_position) -> JointCommands:
+        """``torque`` and ``position`` (None: every row) with ``rows`` replaced."""
+        if torque is None:
+            if isinstance(rows, slice):
+                return JointCommands(rows_torque, rows_position)
+            torque = np.zeros((self.n, robot.N_JOINTS))
+            position = np.full((self.n, robot.N_JOINTS), np.nan)
+        torque[rows], position[rows] = rows_torque, rows_position
+        return JointCommands(torque, position)
+
+    def filter_batch(
+        self,
+        torque: np.ndarray,
+        position: np.ndarray,
+        q: np.ndarray,
+        dq: np.ndarray,
+        rows=slice(None),
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Limit guard, velocity damping and clipping of finite commands (B, 9) of the
+        episodes ``rows``; NaN targets stay NaN (no target).
 
         Written for the 1 kHz loop: one stacked test ``|v − mid| > half`` over
-        torque, target, q and q̇ finds the common tick where nothing is near a
-        limit; only then do the per-check corrections below run.
+        torque, target, q and q̇ finds the episodes with nothing near a limit; only
+        for the others do the per-check corrections below run.
         """
-        torque, position = command.torque, command.position
-        if position is None:
-            stacked, (mid, half) = np.concatenate((torque, q, dq)), self._bounds_torque
-        else:
-            stacked, (mid, half) = np.concatenate((torque, position, q, dq)), self._bounds_both
-        if not (np.abs(stacked - mid) > half).any():
-            if position is not None:
-                position = clip_joint_targets(position, self._soft_low, self._soft_high)
-            return JointCommand.trusted(torque, position)
-        return self._filter_near_limits(torque, position, q, dq)
+        mid, half = self._bounds
+        stacked = np.concatenate((torque, position, q, dq), axis=1)
+        near = (np.abs(stacked - mid) > half).any(axis=1)  # a NaN target compares False
+        safe_position = clip_joint_targets(position, self._soft_low, self._soft_high)
+        if not near.any():
+            return torque, safe_position
+        episodes = np.arange(self.n)[rows][near]
+        torque = torque.copy()
+        torque[near] = self._filter_near_limits(
+            episodes, torque[near], position[near], q[near], dq[near]
+        )
+        return torque, safe_position
 
-    def _filter_near_limits(self, torque, position, q, dq) -> JointCommand:
-        cfg = self.config
+    def _filter_near_limits(self, episodes, torque, position, q, dq) -> np.ndarray:
+        cfg, counts = self.config, self.count_arrays
         torque_over = np.abs(torque) > robot.TORQUE_LIMIT_NM
-        over = bool(torque_over.any())
-        self.torque_clipped_ticks_per_finger += torque_over.reshape(robot.N_FINGERS, 3).any(axis=1)
-        if position is not None:
-            over = over or bool(
-                (position < robot.JOINT_POS_LOW_RAD).any()
-                or (position > robot.JOINT_POS_HIGH_RAD).any()
-            )
-            position = clip_joint_targets(position, self._soft_low, self._soft_high)
-        self.counts.command_over_limits += int(over)
+        self.clipped_ticks[episodes] += torque_over.reshape(-1, robot.N_FINGERS, 3).any(axis=2)
+        target_over = (position < robot.JOINT_POS_LOW_RAD) | (position > robot.JOINT_POS_HIGH_RAD)
+        counts["command_over_limits"][episodes] += (torque_over | target_over).any(axis=1)
 
         from_mid = q - self._soft_mid
-        beyond = np.abs(from_mid) > self._soft_half_range
-        if beyond.any():
-            pushing_out = beyond & (from_mid * torque > 0.0)
-            if pushing_out.any():
-                self.counts.joint_limit_guard += 1
-                torque = np.where(pushing_out, 0.0, torque)
-        if dq.max() > cfg.velocity_threshold_radps or dq.min() < -cfg.velocity_threshold_radps:
-            fast = np.abs(dq) > cfg.velocity_threshold_radps
-            self.counts.velocity_damping += 1
-            torque = torque - np.where(fast, cfg.velocity_damping_Nms_per_rad * dq, 0.0)
-        return JointCommand.trusted(clip_torque(torque), position)
+        pushing_out = (np.abs(from_mid) > self._soft_half_range) & (from_mid * torque > 0.0)
+        counts["joint_limit_guard"][episodes] += pushing_out.any(axis=1)
+        torque = np.where(pushing_out, 0.0, torque)
+        fast = np.abs(dq) > cfg.velocity_threshold_radps
+        counts["velocity_damping"][episodes] += fast.any(axis=1)
+        torque = torque - np.where(fast, cfg.velocity_damping_Nms_per_rad * dq, 0.0)
+        return clip_torque(torque)
 
-    def _damped_hold(self, dq: np.ndarray) -> JointCommand:
-        torque = -self.config.hold_damping_Nms_per_rad * dq
-        return JointCommand(torque=clip_torque(torque))
+    def _damped_hold(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        torque = clip_torque(-self.config.hold_damping_Nms_per_rad * dq)
+        return torque, np.full(dq.shape, np.nan)
 
-    def _tracking_hold(self, q: np.ndarray, dq: np.ndarray) -> JointCommand:
+    def _tracking_hold(self, lost: np.ndarray, q: np.ndarray, dq: np.ndarray):
         """Hold the last safe command's joint targets (or, without any, the joints where they
         were when tracking was lost), with its feed-forward torque: a grasp keeps squeezing."""
-        last = self._last_safe
-        if self._hold_position is None:
-            held = q if last is None or last.position is None else last.position
-            self._hold_position = clip_joint_targets(held)
-        feed_forward = np.zeros(robot.N_JOINTS) if last is None else last.torque
-        return self.filter(JointCommand(torque=feed_forward, position=self._hold_position), q, dq)
+        starting = lost & ~self._holding
+        if starting.any():
+            last_targets = self._has_last & ~np.isnan(self._last_position).all(axis=1)
+            held = np.where(last_targets[:, None], self._last_position, q)
+            self._hold_position[starting] = clip_joint_targets(held[starting])
+            self._holding |= starting
+            self._any_holding = True
+        feed_forward = np.where(self._has_last[:, None], self._last_torque, 0.0)
+        rows = np.flatnonzero(lost)
+        return self.filter_batch(
+            feed_forward[rows], self._hold_position[rows], q[rows], dq[rows], rows
+        )

@@ -155,6 +155,7 @@ class EpisodeLoop:
         stop_k = self.n_steps if stop_k is None else min(stop_k, self.n_steps)
         platform, policy, safety = self.platform, self.policy, self.safety
         true_camera = getattr(platform, "get_true_camera_observation", None)
+        act_batch = getattr(policy, "act_batch", None)  # a policy that answers arrays
         bar = tqdm(
             total=stop_k - self.k,
             unit="step",
@@ -189,7 +190,10 @@ class EpisodeLoop:
             if t + 1 < self.n_steps:
                 if timer is not None:
                     control_start = clock()
-                command = safety.command(t, robot_obs, camera_obs, policy.act)
+                if act_batch is None:
+                    command = safety.command(t, robot_obs, camera_obs, policy.act)
+                else:
+                    command = safety.command_one(t, robot_obs, camera_obs, act_batch)
                 self._action = to_platform_action(platform, command)
                 if timer is not None:
                     timer.add(platform_s, clock() - control_start)
@@ -224,8 +228,8 @@ class EpisodeLoop:
             interventions=self.safety.counts,
             trace=trace,
             phase_changes=tuple(self.policy.phase_changes),
-            saturated_fraction_per_finger=_fractions(self.saturated_ticks_per_finger, ticks),
-            clipped_fraction_per_finger=_fractions(
+            saturated_fraction_per_finger=fractions(self.saturated_ticks_per_finger, ticks),
+            clipped_fraction_per_finger=fractions(
                 self.safety.torque_clipped_ticks_per_finger, ticks
             ),
             late_ticks=self.late_ticks,
@@ -233,7 +237,7 @@ class EpisodeLoop:
         )
 
 
-def _fractions(counts: np.ndarray, ticks: int) -> tuple[float, float, float]:
+def fractions(counts: np.ndarray, ticks: int) -> tuple[float, float, float]:
     return tuple(float(c) / ticks for c in counts)
 
 

@@ -18,6 +18,11 @@ Phases::
   same feed-forward torques; its Jacobian terms are refreshed with the QP).
 - RELEASE: fingertips back off up and out; once the cube is still, APPROACH again
   with new contacts from the planner.
+
+The state machine runs N episodes at once, each in its own phase: every state is an
+array whose first axis is the episode. A tick evaluates each phase's law for the
+episodes in that phase; phase changes (new contacts, a new carry plan, a release)
+are rare and are made episode by episode. One episode — the real robot — is N = 1.
 """
 
 from __future__ import annotations
@@ -38,13 +43,15 @@ from trifinger_hrl.control.joint_control import (
     tip_velocities,
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
-from trifinger_hrl.control.quintic import QuinticPath
+from trifinger_hrl.control.quintic import check_durations, quintic_path
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
+from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.skills.carry_plan import CarryPlan, CarryTiming
+from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming
 from trifinger_hrl.task import Trajectory
 
 GRAVITY_MPS2 = np.array([0.0, 0.0, 9.81])
+_NEVER = np.iinfo(np.int64).max  # a tick that never comes
 CARRY_MODES = ("force", "position")
 
 
@@ -53,6 +60,10 @@ class Phase(enum.Enum):
     GRASP = "grasp"
     CARRY = "carry"
     RELEASE = "release"
+
+
+PHASES = tuple(Phase)  # a phase's code in the state arrays is its index here
+APPROACH, GRASP, CARRY, RELEASE = range(len(PHASES))
 
 
 @dataclass(frozen=True)
@@ -65,7 +76,7 @@ class CubeView:
     goal_world_m: np.ndarray
 
 
-ContactChooser = Callable[[CubeView], Contacts]
+ContactChooser = Callable[[int, CubeView], Contacts]  # (episode, view) → contacts
 
 
 @dataclass(frozen=True)
@@ -97,6 +108,9 @@ class SkillConfig:
     def __post_init__(self) -> None:
         if self.carry_mode not in CARRY_MODES:
             raise ValueError(f"carry_mode must be one of {CARRY_MODES}, got {self.carry_mode!r}")
+        check_durations("approach_leg_s", self.approach_leg_s)
+        check_durations("grasp_s", self.grasp_s)
+        check_durations("release_s", self.release_s)
 
     def with_settings(self, settings: Sequence[str]) -> SkillConfig:
         """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.
@@ -144,141 +158,227 @@ def _replace_path(config, path: list[str], value: str, setting: str):
         raise SettingError(f"setting {setting!r}: {err}") from None
 
 
-@dataclass
-class _Grasp:
-    """Geometry of the current grasp, fixed from APPROACH to the end of CARRY."""
-
-    cube_pos_world: np.ndarray  # where the cube was when the contacts were chosen
-    tip_offsets_world: np.ndarray  # fingertip targets minus cube centre, (3, 3)
-    inward_normals_world: np.ndarray  # (3, 3)
-    legs: list[QuinticPath]
-    camera_offset_at_grasp: np.ndarray | None = None
-
-
 class GraspAndCarry:
+    """The skills of ``n`` episodes; ``step`` for one (N = 1), ``step_batch`` for all."""
+
     def __init__(
         self,
         choose_contacts: ContactChooser,
         config: SkillConfig = SkillConfig(),
-        kinematics: TriFingerKinematics | None = None,
+        kinematics=None,
+        n: int = 1,
     ) -> None:
+        """``kinematics``: an object with ``tips_and_jacobians`` and ``gravity`` over (N, 9)
+        configurations (``ClosedFormKinematics``, or by default pinocchio row by row)."""
         self.config = config
         self.choose_contacts = choose_contacts
-        self.kinematics = kinematics or TriFingerKinematics()
+        self.kinematics = kinematics or TriFingerKinematics().batch()
+        self.n = n
         self.qp = GraspForceQP(config.qp)
-        self.estimator = CubeStateEstimator(config.estimate)
-        self.trajectory: Trajectory | None = None
-        self.drops = 0
+        self.estimator = CubeStateEstimator(n, config.estimate)
+        self._position_mode = config.carry_mode == "position"
+        self.trajectories: list[Trajectory] = []
 
     # -- episode ------------------------------------------------------------------
-    def reset(self, trajectory: Trajectory) -> None:
-        self.trajectory = trajectory
+    def reset(self, trajectories: Trajectory | Sequence[Trajectory]) -> None:
+        """Start the episodes: one trajectory each (a single one for N = 1)."""
+        if isinstance(trajectories, Trajectory):
+            trajectories = [trajectories]
+        if len(trajectories) != self.n:
+            raise ValueError(f"{len(trajectories)} trajectories for {self.n} episodes")
+        n, cfg = self.n, self.config
+        self.trajectories = list(trajectories)
         self.estimator.reset()
-        self.phase = Phase.APPROACH
-        self.phase_start_s = 0.0
-        self.drops = 0
-        self.phase_changes: list[tuple[float, Phase]] = [(0.0, Phase.APPROACH)]  # (time [s], phase)
-        self._grasp: _Grasp | None = None
-        self._plan: CarryPlan | None = None
-        self._release: QuinticPath | None = None
-        self._integral = np.zeros(3)
-        self._forces: np.ndarray | None = None  # QP fingertip forces [N], (3, 3)
-        self._dls: np.ndarray | None = None  # DLS matrices J_iᵀ(J_i J_iᵀ + λI)⁻¹, (3, 3, 3)
-        self._force_torque: np.ndarray | None = None  # Jᵀ f of the QP forces [N·m], (9,)
-        self._ticks_since_qp = 0
-        self._previous_frame_pos: np.ndarray | None = None
-        self._cube_still = False
+        self.phase = np.full(n, APPROACH)
+        self.phase_start_s = np.zeros(n)
+        self.drops = np.zeros(n, dtype=int)
+        self.total_drops = 0  # of all episodes
+        #: per episode, ``(time [s], phase)`` at each change
+        self.phase_changes: list[list[tuple[float, Phase]]] = [
+            [(0.0, Phase.APPROACH)] for _ in range(n)
+        ]
+        # the grasp: fixed from the start of an approach to the end of its carry
+        self._has_grasp = np.zeros(n, dtype=bool)
+        self._grasp_cube_pos = np.zeros((n, 3))  # where the cube was when contacts were chosen
+        self._tip_offsets = np.zeros((n, 3, 3))  # fingertip targets minus cube centre [m]
+        self._normals = np.zeros((n, 3, 3))  # inward contact normals
+        self._min_normal_N = np.zeros((n, 3))  # the QP's least normal force per finger
+        self._constraints: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
+        self._leg_start = np.zeros((n, 3, 3, 3))  # approach legs: [episode, leg, finger, xyz]
+        self._leg_end = np.zeros((n, 3, 3, 3))
+        self._leg_begin_s = np.zeros((n, 3))
+        self._leg_s = np.array(cfg.approach_leg_s)
+        self._grasp_offset = np.zeros((n, 3))  # the estimator's offset once carrying
+        self._grasp_offset_set = np.zeros(n, dtype=bool)
+        # carry
+        self._plans = CarryPlans(n, max(len(tr) for tr in self.trajectories), cfg.timing)
+        self._integral = np.zeros((n, 3))
+        self._forces = np.zeros((n, 3, 3))  # QP fingertip forces [N]
+        self._qp_due_t = np.full(n, _NEVER)  # tick at which a carry's QP is due next
+        self._earliest_qp_t = _NEVER
+        self._dls = np.zeros((n, 3, 3, 3))  # DLS matrices J_iᵀ(J_i J_iᵀ + λI)⁻¹
+        self._force_torque = np.zeros((n, 9))  # Jᵀ f of the QP forces [N·m]
+        # release
+        self._release_start = np.zeros((n, 3, 3))
+        self._release_end = np.zeros((n, 3, 3))
+        self._release_begin_s = np.zeros(n)
+        self._previous_frame_pos = np.zeros((n, 3))
+        self._previous_frame_seen = np.zeros(n, dtype=bool)
+        self._cube_still = np.zeros(n, dtype=bool)
+        self._next_event_s = -np.inf  # run the phase changes on the first tick
 
     def step(self, t: int, robot_observation, camera_observation) -> JointCommand:
-        """Command for the next tick from the observations of step ``t``."""
+        """Command for the next tick from the observations of step ``t`` (N = 1)."""
+        commands = self.step_batch(
+            t,
+            RobotStates.from_observation(robot_observation),
+            CameraFrames.from_observation(camera_observation),
+        )
+        position = commands.position_rad[0]
+        return JointCommand(commands.torque_Nm[0], None if np.isnan(position[0]) else position)
+
+    def step_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
+        """Commands for the next tick of every episode from the observations of step ``t``."""
         time_s = t * robot.CONTROL_DT_S
-        q = np.asarray(robot_observation.position, dtype=float)
-        dq = np.asarray(robot_observation.velocity, dtype=float)
-        if self.phase is Phase.CARRY and self.config.carry_mode == "position":
-            tips, jacobians = self.kinematics.tip_positions(q), None  # J only at 100 Hz
+        q, dq = robots.position_rad, robots.velocity_radps
+        kinematics, estimator = self.kinematics, self.estimator
+        carrying = self.phase == CARRY
+        if self._position_mode and carrying.all():
+            tips, jacobians = kinematics.tip_positions(q), None  # J only with the QP (100 Hz)
         else:
-            tips, jacobians = self.kinematics.tips_and_jacobians(q)
-        gravity = self.kinematics.gravity(q)
-        pose = camera_observation.filtered_object_pose
-        held = self.phase is Phase.CARRY
-        cube_est = self.estimator.update(
-            t, pose.position, camera_observation.cameras[0].timestamp, tips, held, pose.confidence
+            tips, jacobians = kinematics.tips_and_jacobians(q)
+        gravity = kinematics.gravity(q)
+        cube_est = estimator.update(
+            t, camera.position_m, camera.timestamp_s, tips, carrying, camera.confidence
         )
-        if self.estimator.new_frame:
-            self._track_stillness()
-        if self.estimator.skipped_steps:
+        if estimator.changed:
+            self._track_stillness(estimator.new_frame)
+        if estimator.skipped_steps:
             self._resume_after_pause(t, time_s)
+        if estimator.changed or time_s >= self._next_event_s:
+            self._change_phases(t, time_s, tips, camera)
+            carrying = self.phase == CARRY
 
-        if self.phase is Phase.APPROACH and self._grasp is None:
-            self._start_approach(t, time_s, tips, pose)
-        if self.phase is Phase.APPROACH and self._grasp.legs[-1].done(time_s):
-            self._enter(Phase.GRASP, time_s)
-        if self.phase is Phase.GRASP and time_s - self.phase_start_s >= self.config.grasp_s:
-            self._start_carry(time_s)
-        if self.phase is Phase.CARRY and self._contact_lost():
-            self._start_release(time_s, tips)
-        if self.phase is Phase.RELEASE and self._settled(time_s):
-            self._grasp = None
-            self._enter(Phase.APPROACH, time_s)
-            self._start_approach(t, time_s, tips, pose)
-
-        if self.phase is Phase.CARRY:
-            return self._carry_command(time_s, q, dq, tips, jacobians, gravity, cube_est)
-        if jacobians is None:  # carry ended on this tick
-            jacobians = self.kinematics.tip_jacobians(q)
-        ref, vel_ref = self._free_tip_reference(time_s)
-        squeeze = self._squeeze_force(time_s)
-        tip_vel = tip_velocities(jacobians, dq)
-        torque = task_space_torque(
-            jacobians, tips, tip_vel, ref, vel_ref, squeeze, gravity, self.config.gains
+        if carrying.all():  # the common tick: no gathering
+            torque, position = self._carry_command(
+                slice(None), t, q, dq, tips, jacobians, gravity, cube_est
+            )
+            if not self._position_mode:
+                position = np.full((self.n, robot.N_JOINTS), np.nan)
+            return JointCommands(torque, position)
+        torque = np.empty((self.n, robot.N_JOINTS))
+        position = np.full((self.n, robot.N_JOINTS), np.nan)
+        if carrying.any():
+            c = np.flatnonzero(carrying)
+            torque[c], position[c] = self._carry_command(
+                c, t, q[c], dq[c], tips[c], jacobians, gravity[c], cube_est[c]
+            )
+        f = np.flatnonzero(~carrying)
+        if jacobians is None:  # carrying ended on this tick
+            jacobians = kinematics.tips_and_jacobians(q)[1]
+        ref, vel_ref = self._free_tip_reference(f, time_s)
+        tip_vel = tip_velocities(jacobians[f], dq[f])
+        squeeze = self._squeeze_force(f, time_s)
+        torque[f] = task_space_torque(
+            jacobians[f], tips[f], tip_vel, ref, vel_ref, squeeze, gravity[f], self.config.gains
         )
-        return JointCommand(torque=torque)
+        return JointCommands(torque, position)
 
     # -- phases -----------------------------------------------------------------------
-    def _enter(self, phase: Phase, time_s: float) -> None:
-        self.phase = phase
-        self.phase_start_s = time_s
-        self.phase_changes.append((time_s, phase))
+    def _change_phases(self, t: int, time_s: float, tips: np.ndarray, camera) -> None:
+        """The transitions of the diagram above, in its order, for every episode."""
+        cfg, phase = self.config, self.phase
+        for i in np.flatnonzero((phase == APPROACH) & ~self._has_grasp):
+            self._start_approach(i, t, time_s, tips[i], camera.orientation_xyzw[i])
+        legs_done = time_s >= self._leg_begin_s[:, -1] + self._leg_s[-1]
+        for i in np.flatnonzero((phase == APPROACH) & legs_done):
+            self._enter(i, GRASP, time_s)
+        for i in np.flatnonzero((phase == GRASP) & (time_s - self.phase_start_s >= cfg.grasp_s)):
+            self._start_carry(i, time_s)
+        for i in np.flatnonzero(self._contact_lost()):
+            self._start_release(i, time_s, tips[i])
+        for i in np.flatnonzero((phase == RELEASE) & self._settled(time_s)):
+            self._has_grasp[i] = False
+            self._enter(i, APPROACH, time_s)
+            self._start_approach(i, t, time_s, tips[i], camera.orientation_xyzw[i])
+        self._next_event_s = self._earliest_timed_change_s()
 
-    def _start_approach(self, t: int, time_s: float, tips: np.ndarray, pose) -> None:
+    def _earliest_timed_change_s(self) -> float:
+        """A time [s] at or before which no phase changes unless a camera frame arrives.
+
+        The ends of approach legs, of the grasp ramp and of the release (and its settle
+        timeout) are known in advance; lost contacts and a still cube are seen only in
+        new frames. ``_change_phases`` need not run before then; a small margin keeps
+        rounding from making it late (it checks the exact conditions itself).
+        """
+        cfg, phase = self.config, self.phase
+        release_end_s = self._release_begin_s + cfg.release_s
+        times = np.select(
+            [phase == APPROACH, phase == GRASP, phase == RELEASE],
+            [
+                np.where(self._has_grasp, self._leg_begin_s[:, -1] + self._leg_s[-1], -np.inf),
+                self.phase_start_s + cfg.grasp_s,
+                np.where(self._cube_still, release_end_s, release_end_s + cfg.settle_timeout_s),
+            ],
+            np.inf,
+        )
+        return float(times.min()) - 1e-6
+
+    def _enter(self, i: int, phase: int, time_s: float) -> None:
+        self.phase[i] = phase
+        self.phase_start_s[i] = time_s
+        self.phase_changes[i].append((time_s, PHASES[phase]))
+
+    def _start_approach(self, i: int, t: int, time_s: float, tips, quat_xyzw) -> None:
         cfg = self.config
-        cube_pos = self.estimator.camera_position.copy()  # the last confident frame
-        yaw = reduced_yaw(np.asarray(pose.orientation, dtype=float))
-        contacts = self.choose_contacts(CubeView(t, cube_pos, yaw, self.trajectory.active_goal(t)))
+        cube_pos = self.estimator.camera_position[i].copy()  # the last confident frame
+        yaw = reduced_yaw(quat_xyzw)
+        goal = self.trajectories[i].active_goal(t)
+        contacts = self.choose_contacts(i, CubeView(t, cube_pos, yaw, goal))
         world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
         points, outward = contacts.in_world(cube_pos, world_from_cube)
         depth_m = np.where(unopposed(-outward), cfg.unopposed_squeeze_depth_m, cfg.squeeze_depth_m)
         touch = points + outward * (cfg.tip_radius_m - depth_m)[:, None]
         pre = points + outward * (cfg.tip_radius_m + cfg.clearance_m)
         above = pre + np.array([0.0, 0.0, cfg.above_m])
-        legs, start, begin = [], tips, time_s
-        for target, duration in zip((above, pre, touch), cfg.approach_leg_s, strict=True):
-            legs.append(QuinticPath(start, target, duration, begin))
-            start, begin = target, begin + duration
-        self._grasp = _Grasp(cube_pos, touch - cube_pos, -outward, legs)
+        self._leg_start[i] = (tips, above, pre)
+        self._leg_end[i] = (above, pre, touch)
+        begin = time_s
+        for leg, duration in enumerate(cfg.approach_leg_s):
+            self._leg_begin_s[i, leg] = begin
+            begin = begin + duration
+        self._has_grasp[i] = True
+        self._grasp_cube_pos[i] = cube_pos
+        self._tip_offsets[i] = touch - cube_pos
+        self._normals[i] = -outward
+        self._min_normal_N[i] = self.qp.min_normal_forces_N(-outward)
+        self._constraints[i] = self.qp.constraints(self._normals[i])
+        self._grasp_offset_set[i] = False
 
-    def _start_carry(self, time_s: float) -> None:
-        self._enter(Phase.CARRY, time_s)
-        start = self._grasp.cube_pos_world
-        self._plan = CarryPlan(self.trajectory, time_s, start, self.config.timing)
-        self._integral = np.zeros(3)
-        self._forces = None
-        self._ticks_since_qp = 0
+    def _start_carry(self, i: int, time_s: float) -> None:
+        self._enter(i, CARRY, time_s)
+        self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i])
+        self._integral[i] = 0.0
+        self._qp_due_t[i] = -1  # now
+        self._earliest_qp_t = -1
 
-    def _start_release(self, time_s: float, tips: np.ndarray) -> None:
-        self.drops += 1
+    def _start_release(self, i: int, time_s: float, tips: np.ndarray) -> None:
+        self.drops[i] += 1
+        self.total_drops += 1
         away = tips - tips.mean(axis=0)
         away[:, 2] = 0.0
         away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
         up = np.array([0.0, 0.0, self.config.release_up_m])
-        target = tips + self.config.release_out_m * away + up
-        self._release = QuinticPath(tips, target, self.config.release_s, time_s)
-        self._grasp = None
-        self._cube_still = False
-        self._enter(Phase.RELEASE, time_s)
+        self._release_start[i] = tips
+        self._release_end[i] = tips + self.config.release_out_m * away + up
+        self._release_begin_s[i] = time_s
+        self._qp_due_t[i] = _NEVER
+        self._has_grasp[i] = False
+        self._cube_still[i] = False
+        self._enter(i, RELEASE, time_s)
 
     def _resume_after_pause(self, t: int, time_s: float) -> None:
-        """The policy was not stepped for a while (a safety hold, or late real-time ticks).
+        """Episodes whose policy was not stepped for a while (a safety hold, late ticks).
 
         The paths are functions of time, so after a pause they would jump ahead. A carry
         re-plans from the reference where it stopped (the hold kept the fingertips there,
@@ -287,93 +387,150 @@ class GraspAndCarry:
         paused_t = t - self.estimator.skipped_steps - 1  # the last step we were called at
         if (t - paused_t) * robot.CONTROL_DT_S <= self.config.replan_after_pause_s:
             return
-        if self.phase is Phase.CARRY:
-            paused_at, _, _ = self._plan.evaluate(paused_t * robot.CONTROL_DT_S)
-            self._plan = CarryPlan(self.trajectory, time_s, paused_at, self.config.timing)
-        elif self.phase is Phase.APPROACH:
-            self._grasp = None
+        for i in range(self.n):
+            if self.phase[i] == CARRY:
+                paused_at = self._plans.evaluate(paused_t * robot.CONTROL_DT_S, [i])[0][0]
+                self._plans.start(i, self.trajectories[i], time_s, paused_at)
+            elif self.phase[i] == APPROACH:
+                self._has_grasp[i] = False
+        self._next_event_s = -np.inf
 
     # -- helpers -----------------------------------------------------------------------
-    def _settled(self, time_s: float) -> bool:
+    def _settled(self, time_s: float) -> np.ndarray:
         """Released, and the cube at rest or ``settle_timeout_s`` over (noisy frames disagree)."""
-        if not self._release.done(time_s):
-            return False
-        return self._cube_still or time_s >= self._release.end_time_s + self.config.settle_timeout_s
+        end_s = self._release_begin_s + self.config.release_s
+        timed_out = time_s >= end_s + self.config.settle_timeout_s
+        return (time_s >= end_s) & (self._cube_still | timed_out)
 
-    def _track_stillness(self) -> None:
+    def _track_stillness(self, new_frame: np.ndarray) -> None:
         position = self.estimator.camera_position
-        if self._previous_frame_pos is not None:
-            moved = np.linalg.norm(position - self._previous_frame_pos)
-            self._cube_still = bool(moved < self.config.still_tolerance_m)
-        self._previous_frame_pos = position
-
-    def _contact_lost(self) -> bool:
-        """The camera says the cube moved away from where the fingertips hold it."""
-        offset = self.estimator.offset
-        if offset is None:
-            return False
-        if self._grasp.camera_offset_at_grasp is None:
-            self._grasp.camera_offset_at_grasp = offset.copy()
-            return False
-        slip = np.linalg.norm(offset - self._grasp.camera_offset_at_grasp)
-        return bool(slip > self.config.lost_contact_m)
-
-    def _free_tip_reference(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
-        if self.phase is Phase.RELEASE:
-            pos, vel, _ = self._release.evaluate(time_s)
-            return pos, vel
-        for leg in self._grasp.legs:
-            if not leg.done(time_s) or leg is self._grasp.legs[-1]:
-                pos, vel, _ = leg.evaluate(time_s)
-                return pos, vel
-        raise AssertionError("unreachable: the last leg always returns")
-
-    def _squeeze_force(self, time_s: float) -> np.ndarray:
-        if self.phase is not Phase.GRASP:
-            return np.zeros((3, 3))
-        ramp = min(1.0, (time_s - self.phase_start_s) / self.config.grasp_s)
-        normals = self._grasp.inward_normals_world
-        return normals * (ramp * self.qp.min_normal_forces_N(normals))[:, None]
-
-    def _carry_command(self, time_s, q, dq, tips, jacobians, gravity, cube_est) -> JointCommand:
-        cfg = self.config
-        ref_pos, ref_vel, ref_acc = self._plan.evaluate(time_s)
-        error = ref_pos - cube_est
-        integral = self._integral + cfg.integral_gain_per_s * robot.CONTROL_DT_S * error
-        self._integral = np.minimum(
-            np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m
+        moved = np.linalg.norm(position - self._previous_frame_pos, axis=1)
+        compare = new_frame & self._previous_frame_seen
+        self._cube_still = np.where(
+            compare, moved < self.config.still_tolerance_m, self._cube_still
         )
-        cube_target = ref_pos + self._integral
+        self._previous_frame_pos = np.where(new_frame[:, None], position, self._previous_frame_pos)
+        self._previous_frame_seen |= new_frame
+
+    def _contact_lost(self) -> np.ndarray:
+        """(N,) carrying, and the camera says the cube moved away from where the fingertips
+        hold it (against the offset at the first frame of the carry)."""
+        offset = self.estimator.offset
+        measured = (self.phase == CARRY) & self.estimator.offset_valid
+        first = measured & ~self._grasp_offset_set
+        if first.any():
+            self._grasp_offset[first] = offset[first]
+            self._grasp_offset_set |= first
+        slip = np.linalg.norm(offset - self._grasp_offset, axis=1)
+        return measured & ~first & (slip > self.config.lost_contact_m)
+
+    def _free_tip_reference(self, f, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Fingertip targets and their velocities of the episodes ``f`` not carrying."""
+        begin = self._leg_begin_s[f]
+        done = time_s >= begin + self._leg_s
+        leg = np.minimum(done[:, :-1].sum(axis=1), 2)  # the first leg not done, or the last
+        rows = np.arange(len(begin))
+        ref, vel, _ = quintic_path(
+            self._leg_start[f][rows, leg],
+            self._leg_end[f][rows, leg],
+            self._leg_s[leg],
+            begin[rows, leg],
+            time_s,
+        )
+        releasing = self.phase[f] == RELEASE
+        if releasing.any():
+            r = np.flatnonzero(releasing)
+            episodes = np.arange(self.n)[f][r]
+            ref[r], vel[r], _ = quintic_path(
+                self._release_start[episodes],
+                self._release_end[episodes],
+                np.full(len(r), self.config.release_s),
+                self._release_begin_s[episodes],
+                time_s,
+            )
+        return ref, vel
+
+    def _squeeze_force(self, f, time_s: float) -> np.ndarray:
+        """The squeeze ramped in during GRASP [N] (B, 3, 3); zero in the other phases."""
+        grasping = (self.phase[f] == GRASP)[:, None, None]
+        ramp = np.minimum(1.0, (time_s - self.phase_start_s[f]) / self.config.grasp_s)
+        squeeze = self._normals[f] * (ramp[:, None] * self._min_normal_N[f])[:, :, None]
+        return np.where(grasping, squeeze, 0.0)
+
+    def _carry_command(self, c, t, q, dq, tips, all_jacobians, gravity, cube_est):
+        """Torques and joint targets (B, 9) of the carrying episodes ``c``.
+
+        ``all_jacobians``: every episode's tip Jacobians, or None where they were not
+        needed this tick (then they are computed for the QP's episodes only).
+        """
+        cfg = self.config
+        time_s = t * robot.CONTROL_DT_S
+        ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
+        error = ref_pos - cube_est
+        integral = self._integral[c] + cfg.integral_gain_per_s * robot.CONTROL_DT_S * error
+        integral = np.minimum(np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m)
+        cube_target = ref_pos + integral
         floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
-        if cube_target[2] < floor_m:
+        low = cube_target[:, 2] < floor_m
+        if low.any():
             # the table: a target below resting height drags the cube along it (and out of
             # the grasp); floor the target and keep the integral from winding up against it
-            self._integral[2] = max(self._integral[2], min(0.0, floor_m - ref_pos[2]))
-            cube_target = ref_pos + self._integral
-            cube_target[2] = max(cube_target[2], floor_m)
-        tip_ref = cube_target + self._grasp.tip_offsets_world
-        position_mode = cfg.carry_mode == "position"
-        if self._forces is None or self._ticks_since_qp >= cfg.qp_period_ticks:
-            if jacobians is None:
-                jacobians = self.kinematics.tip_jacobians(q)
-            contacts = cube_est + self._grasp.tip_offsets_world
-            wrench = np.concatenate([robot.CUBE_MASS_KG * (ref_acc + GRAVITY_MPS2), np.zeros(3)])
-            solution = self.qp.solve(contacts, self._grasp.inward_normals_world, cube_est, wrench)
-            self._forces = solution.forces_world_N
-            self._ticks_since_qp = 0
-            if position_mode:
-                self._dls = dls_matrix(jacobians)
-                self._force_torque = (self._forces[:, None, :] @ jacobians).ravel()  # Jᵀ f
-        self._ticks_since_qp += 1
+            integral[low, 2] = np.maximum(
+                integral[low, 2], np.minimum(0.0, floor_m - ref_pos[low, 2])
+            )
+            cube_target = ref_pos + integral
+            cube_target[low, 2] = np.maximum(cube_target[low, 2], floor_m)
+        self._integral[c] = integral
+        offsets = self._tip_offsets[c]
+        tip_ref = cube_target[:, None, :] + offsets
+        position_mode = self._position_mode
+        if t >= self._earliest_qp_t:
+            self._solve_qp(c, t, q, all_jacobians, cube_est, offsets, ref_acc)
         if not position_mode:
+            jacobians = all_jacobians[c]
             tip_vel = tip_velocities(jacobians, dq)
             torque = task_space_torque(
-                jacobians, tips, tip_vel, tip_ref, ref_vel, self._forces, gravity, cfg.gains
+                jacobians,
+                tips,
+                tip_vel,
+                tip_ref,
+                ref_vel[:, None, :],
+                self._forces[c],
+                gravity,
+                cfg.gains,
             )
-            return JointCommand(torque=torque)
+            return torque, np.nan
         # joint targets: one damped least-squares step from the measured joints. Its
         # matrix and the force torques Jᵀf are refreshed with the QP (100 Hz): over 10 ms
         # J changes by a median 3e-6 and at most 1.3 % (seed 0, 60 s of carrying), and
         # the step itself is small (tracking error + squeeze depth).
-        q_ref = q + apply_blocks(self._dls, tip_ref - tips)
-        return JointCommand(torque=self._force_torque + gravity, position=q_ref)
+        q_ref = q + apply_blocks(self._dls[c], tip_ref - tips)
+        return self._force_torque[c] + gravity, q_ref
+
+    def _solve_qp(self, c, t, q, all_jacobians, cube_est, offsets, ref_acc) -> None:
+        """Grasp forces (and, in position mode, DLS matrices and Jᵀf) of the episodes of
+        ``c`` whose QP is due at tick ``t``; the rows of the other arrays are ``c``'s."""
+        due = t >= self._qp_due_t[c]
+        episodes = np.arange(self.n)[c]
+        if due.any():
+            fresh = episodes[due]
+            accelerations = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
+            wrenches = np.concatenate([accelerations, np.zeros_like(accelerations)], axis=1)
+            centres = cube_est[due]
+            self._forces[fresh], _ = self.qp.solve_batch(
+                centres[:, None, :] + offsets[due],
+                self._normals[fresh],
+                centres,
+                wrenches,
+                [self._constraints[i] for i in fresh],
+            )
+            self._qp_due_t[fresh] = t + self.config.qp_period_ticks
+            if self._position_mode:
+                if all_jacobians is None:
+                    jacobians = self.kinematics.tips_and_jacobians(q[due])[1]
+                else:
+                    jacobians = all_jacobians[fresh]
+                self._dls[fresh] = dls_matrix(jacobians)
+                jf = self._forces[fresh][:, :, None, :] @ jacobians  # Jᵀ f per finger
+                self._force_torque[fresh] = jf.reshape(len(fresh), robot.N_JOINTS)
+        self._earliest_qp_t = self._qp_due_t.min()

@@ -1,0 +1,70 @@
+"""Observations and commands of N episodes as arrays: what a batched controller reads
+and returns. Row ``i`` is episode ``i``; one episode (the real robot) is N = 1.
+
+``from_observations`` turns the platform's observation objects (``trifinger_simulation``
+or ``robot_fingers``, the same fields) into one-row arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+
+
+@dataclass(frozen=True)
+class RobotStates:
+    """Joint states of N robots."""
+
+    position_rad: np.ndarray  # (N, 9)
+    velocity_radps: np.ndarray  # (N, 9)
+
+    @classmethod
+    def from_observation(cls, robot_observation) -> RobotStates:
+        return cls(
+            np.asarray(robot_observation.position, dtype=float)[None],
+            np.asarray(robot_observation.velocity, dtype=float)[None],
+        )
+
+
+@dataclass(frozen=True)
+class CameraFrames:
+    """The (delayed, 10 Hz) object pose of N episodes, as the policy sees it."""
+
+    position_m: np.ndarray  # (N, 3) filtered object position, world frame
+    orientation_xyzw: np.ndarray  # (N, 4)
+    timestamp_s: np.ndarray  # (N,) of the frame (cameras[0].timestamp)
+    confidence: np.ndarray  # (N,) tracking confidence in [0, 1]
+
+    @classmethod
+    def from_observation(cls, camera_observation) -> CameraFrames:
+        pose = camera_observation.filtered_object_pose
+        return cls(
+            np.asarray(pose.position, dtype=float)[None],
+            np.asarray(pose.orientation, dtype=float)[None],
+            np.array([float(camera_observation.cameras[0].timestamp)]),
+            np.array([float(pose.confidence)]),
+        )
+
+
+@dataclass(frozen=True)
+class JointCommands:
+    """Commands of N episodes: torques, and joint targets where a row is not all NaN.
+
+    A NaN target means "no position target" (the official ``Action``'s default), so a
+    row of NaN is ``JointCommand(torque, position=None)``.
+    """
+
+    torque_Nm: np.ndarray  # (N, 9)
+    position_rad: np.ndarray  # (N, 9), NaN: no target
+
+    def __post_init__(self) -> None:
+        for name in ("torque_Nm", "position_rad"):
+            value = getattr(self, name)
+            if value.ndim != 2 or value.shape[1] != robot.N_JOINTS:
+                raise ValueError(f"{name} must have shape (N, 9), got {value.shape}")
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.torque_Nm, self.position_rad

@@ -1,0 +1,452 @@
+"""``BatchedMujocoPlatform``: N MuJoCo episodes stepped in lockstep, with array I/O.
+
+Episode ``i`` behaves bit for bit as ``make_platform("mujoco", dynamics=samples[i])``
+(``make_platform("mujoco")`` where the sample is ``None``) driven with
+``Action(torque_Nm[i], position_rad[i])`` every tick:
+
+- the torque law of ``MujocoTriFingerPlatform`` (``SimFinger``'s PD gains, the
+  0.396 N·m clip, safety damping, the clip again), computed on (N, 9) arrays from the
+  state before the step; NaN in a joint target means no PD for that joint, as the
+  official ``Action``'s default;
+- the command latency of ``RandomizedPlatform``: each episode applies the action
+  appended ``latency_steps`` ticks earlier, holds (zero torque, joints at
+  ``robot.JOINT_POS_DEFAULT_RAD``) first;
+- the camera of ``TriFingerPlatform``: a frame every 100 steps, published
+  ``camera_delay_steps`` later (each episode its own delay, hence its own schedule);
+- the position noise of ``RandomizedPlatform``: one ``N(0, σ²)`` draw per axis from the
+  episode's own ``np.random.default_rng(noise_seed)``, made by the first
+  ``camera_observation`` call that sees a new frame timestamp.
+
+Each episode has its own ``MjData``; episodes with equal physics share one
+``MjModel``. The datas are stepped with ``mujoco.mj_step`` in a loop
+(``mujoco.rollout`` resets ``qacc_warmstart`` on every call and does not return it, so
+it cannot continue an episode bit-identically, and the bindings' ``mj_step`` keeps the
+GIL, so threads do not help). The joint states and touch sensors of all episodes are
+gathered in one ``np.concatenate`` of views into the datas (``_DataViews``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.platform.arrays import CameraFrames, RobotStates
+from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
+from trifinger_hrl.platform.mujoco_model import NOMINAL_PHYSICS, MujocoPhysics, build_model
+from trifinger_hrl.platform.mujoco_sim import (
+    CAMERA_RATE_FPS,
+    MAX_MOTOR_TORQUE_NM,
+    PD_KD,
+    PD_KP,
+    PUSH_SENSOR_NO_CONTACT,
+    PUSH_SENSOR_SATURATION_N,
+    SAFETY_KD,
+)
+from trifinger_hrl.platform.randomized import DynamicsSample
+
+_NO_FRAME = np.iinfo(np.int64).max  # "no frame in flight" in the publication times
+# 0-d arrays: a ufunc converts a Python float on every call (0.2–0.4 µs)
+_MAX_TORQUE_NM = np.array(MAX_MOTOR_TORQUE_NM)
+_MIN_TORQUE_NM = np.array(-MAX_MOTOR_TORQUE_NM)
+_TOUCH_SATURATION_N = np.array(PUSH_SENSOR_SATURATION_N)
+_TOUCH_NO_CONTACT = np.array(PUSH_SENSOR_NO_CONTACT)
+_ONE = np.array(1.0)
+_XYZW = np.array([4, 5, 6, 3])  # x y z w of a free joint's (x y z qw qx qy qz)
+_N_JOINTS = robot.N_JOINTS
+_N_TIPS = robot.N_FINGERS
+
+
+@dataclass(frozen=True, slots=True)
+class BatchRobotObservation(RobotStates):
+    """The robot state of N episodes (row ``i``: episode ``i``); read-only arrays.
+
+    Attributes:
+        position_rad: (N, 9) joint positions [rad].
+        velocity_radps: (N, 9) joint velocities [rad/s].
+        torque_Nm: (N, 9) joint torques applied by the step's action [N·m] (after PD,
+            clip and safety damping).
+        tip_force: (N, 3) push sensor readings, ``SimFinger``'s model
+            ``min(force / 5 N + 0.05, 1)`` [dimensionless, 0.05 without contact].
+    """
+
+    torque_Nm: np.ndarray
+    tip_force: np.ndarray
+
+
+def physics_of(sample: DynamicsSample | None) -> MujocoPhysics:
+    """The ``MujocoPhysics`` that ``make_platform("mujoco", dynamics=sample)`` builds."""
+    if sample is None:
+        return NOMINAL_PHYSICS
+    return MujocoPhysics(
+        cube_mass_kg=sample.cube_mass_kg,
+        cube_friction=sample.cube_friction,
+        tip_friction=sample.tip_friction,
+        joint_damping_Nms_per_rad=sample.joint_damping_Nms_per_rad,
+    )
+
+
+class _DataViews:
+    """Views into every data's arrays: what the platform reads after and writes before
+    each step. ``state()`` gathers all joint positions, then all velocities, then all
+    touch sensors, (N·9 + N·9 + N·3,), in one call."""
+
+    def __init__(self, datas: Sequence, joints: slice, touch: slice, cube_qpos: int) -> None:
+        self._state = (
+            [d.qpos[joints] for d in datas]
+            + [d.qvel[joints] for d in datas]
+            + [d.sensordata[touch] for d in datas]
+        )
+        self._torque = [d.qfrc_applied[joints] for d in datas]
+        self._cube = [d.qpos[cube_qpos : cube_qpos + 7] for d in datas]
+
+    def state(self) -> np.ndarray:
+        return np.concatenate(self._state)
+
+    def set_torque(self, torque_Nm: np.ndarray) -> None:
+        for view, row in zip(self._torque, torque_Nm, strict=True):
+            view[:] = row
+
+    def cube_pose(self, episodes: np.ndarray) -> np.ndarray:
+        """(B, 7) free-joint pose (x y z qw qx qy qz) of ``episodes``."""
+        return np.array([self._cube[i] for i in episodes])
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+class BatchedMujocoPlatform:
+    """N TriFinger episodes on MuJoCo, one 1 ms step of all of them per ``step``.
+
+    Args:
+        samples: one ``DynamicsSample`` per episode (physics, latency, camera delay,
+            noise), or ``None`` for the simulator as it is; N = ``len(samples)``.
+
+    Time indices follow ``TriFingerPlatform``: ``step`` returns ``t`` (0 first);
+    ``robot_observation(t)`` is the state before action ``t`` was applied,
+    ``robot_observation(t + 1)`` the state after it; only ``t`` and ``t + 1`` may be
+    asked for. Returned observations are never changed afterwards (their arrays are
+    read-only). The input arrays are copied where they are kept (the latency ring).
+    """
+
+    def __init__(self, samples: Sequence[DynamicsSample | None]) -> None:
+        import mujoco
+
+        samples = tuple(samples)
+        if not samples:
+            raise ValueError("BatchedMujocoPlatform needs at least one episode")
+        n = len(samples)
+        self.n = n
+        self.samples = samples
+        self._mj_step = mujoco.mj_step
+
+        built: dict[MujocoPhysics, tuple] = {}
+        for sample in samples:
+            physics = physics_of(sample)
+            if physics not in built:
+                built[physics] = build_model(physics)
+        self._physics = tuple(physics_of(s) for s in samples)
+        self.models = tuple(built[p][0] for p in self._physics)
+        layouts = {
+            (idx.joints.start, idx.joints.stop, idx.cube_qpos, idx.touch.start, idx.touch.stop)
+            for _, idx in built.values()
+        }
+        timesteps = {p.timestep_s for p in built}
+        if len(layouts) != 1 or len(timesteps) != 1:
+            raise RuntimeError("the episodes' models differ in layout or time step")
+        idx = next(iter(built.values()))[1]
+        self.time_step_s = timesteps.pop()
+        self._camera_interval_steps = round((1.0 / CAMERA_RATE_FPS) / self.time_step_s)
+
+        # the initial state of MujocoTriFingerPlatform(): robot at the default
+        # position, cube at the start pose, mj_forward
+        self.datas = tuple(mujoco.MjData(m) for m in self.models)
+        c = idx.cube_qpos
+        for model, data in zip(self.models, self.datas, strict=True):
+            data.qpos[idx.joints] = np.array(robot.JOINT_POS_DEFAULT_RAD, dtype=float)
+            data.qpos[c : c + 3] = np.array(robot.INITIAL_CUBE_POS_WORLD)
+            data.qpos[c + 3 : c + 7] = np.roll(np.array([0.0, 0.0, 0.0, 1.0]), 1)  # w x y z
+            mujoco.mj_forward(model, data)
+        self._pairs = tuple(zip(self.models, self.datas, strict=True))
+
+        self._views = _DataViews(self.datas, idx.joints, idx.touch, idx.cube_qpos)
+        self._split = (n * _N_JOINTS, 2 * n * _N_JOINTS)
+        self._shape = (n, _N_JOINTS)
+
+        # latency: a ring of the last max(latency) + 1 actions, holds where none yet
+        latency = np.array([0 if s is None else int(s.latency_steps) for s in samples])
+        if np.any(latency < 0):
+            raise ValueError(f"latency_steps must be ≥ 0, got {latency.tolist()}")
+        hold = JointCommand.hold()  # what RandomizedPlatform sends through to_platform_action
+        hold_torque = clip_torque(hold.torque)
+        hold_position = clip_joint_targets(hold.position)
+        self._ring_size = int(latency.max()) + 1
+        # row slot·N + i: episode i's torque (target) of the ticks k with k % size = slot
+        self._ring_torque = np.empty((self._ring_size * n, _N_JOINTS))
+        self._ring_position = np.empty((self._ring_size * n, _N_JOINTS))
+        self._ring_torque[:] = hold_torque
+        self._ring_position[:] = hold_position
+        # the rows applied at tick k: those of tick k − latency (a hold before tick 0)
+        self._ring_read = [
+            ((slot - latency) % self._ring_size) * n + np.arange(n)
+            for slot in range(self._ring_size)
+        ]
+        self._uniform_latency = bool(np.all(latency == latency[0]))
+
+        # camera: per episode, when the next frame may be taken and when the frame in
+        # flight is published (_NO_FRAME: none in flight)
+        delays = [
+            robot.CAMERA_DELAY_STEPS if s is None else int(s.camera_delay_steps) for s in samples
+        ]
+        self._camera_delay_steps = np.array(delays, dtype=np.int64)
+        if np.any(self._camera_delay_steps < 0):
+            raise ValueError(f"camera_delay_steps must be ≥ 0, got {delays}")
+        self._next_trigger_t = np.zeros(n, dtype=np.int64)
+        self._publish_t = np.full(n, _NO_FRAME, dtype=np.int64)
+        # the step at which an episode's camera acts next: its publication time while a
+        # frame is in flight, else its trigger time; nothing is done before the earliest
+        self._camera_event_t = np.zeros(n, dtype=np.int64)
+        self._next_camera_event_t = 0
+        pose = self._views.cube_pose(np.arange(n))  # (N, 7): x y z qw qx qy qz
+        self._frame_position = pose[:, :3].copy()  # the frames in flight
+        self._frame_orientation = pose[:, _XYZW]
+        self._frame_timestamp = np.zeros(n)
+        self._camera_position = _read_only(pose[:, :3].copy())  # the published frames
+        self._camera_orientation = _read_only(pose[:, _XYZW])
+        self._camera_timestamp = _read_only(np.zeros(n))
+        self._confidence = _read_only(np.ones(n))
+        self._true_camera: CameraFrames | None = None
+        self._noisy_camera: CameraFrames | None = None
+
+        # position noise: per randomized episode its own generator, drawn per new frame
+        self._noise_rngs = [
+            None if s is None else np.random.default_rng(s.noise_seed) for s in samples
+        ]
+        self._noise_std_m = [0.0 if s is None else s.position_noise_std_m for s in samples]
+        self._noise_m = np.zeros((n, 3))
+        self._seen_timestamp = np.full(n, np.nan)  # NaN: no frame seen yet
+        self._noisy = any(rng is not None for rng in self._noise_rngs)
+
+        # robot state: as gathered after the last step, and before it
+        self._t = -1
+        self._set_state(self._views.state())
+        self._before = self._after
+        self._torque = _read_only(np.zeros(self._shape))
+        self._observation_before: BatchRobotObservation | None = None
+        self._observation_after: BatchRobotObservation | None = None
+
+    # --- stepping ---------------------------------------------------------------
+
+    @property
+    def t(self) -> int:
+        """The time index of the last step (−1 before the first)."""
+        return self._t
+
+    def step(self, torque_Nm: np.ndarray, position_rad: np.ndarray) -> int:
+        """Append one action per episode and advance all episodes one step.
+
+        Args:
+            torque_Nm: (N, 9) feed-forward joint torques [N·m], finite.
+            position_rad: (N, 9) joint targets of the platform PD [rad]; NaN: no target
+                for that joint (a row of NaN: pure torque control).
+
+        Returns:
+            The new time index ``t``.
+        """
+        torque_Nm = np.asarray(torque_Nm, dtype=float)
+        position_rad = np.asarray(position_rad, dtype=float)
+        self._check_action(torque_Nm, position_rad)
+        next_t = self._t + 1
+        if self._ring_size > 1:  # latency: store the action, take the one due now
+            n = self.n
+            slot = next_t % self._ring_size
+            self._ring_torque[slot * n : (slot + 1) * n] = torque_Nm
+            self._ring_position[slot * n : (slot + 1) * n] = position_rad
+            rows = self._ring_read[slot]
+            if self._uniform_latency:
+                start = int(rows[0])
+                torque_Nm = self._ring_torque[start : start + n]
+                position_rad = self._ring_position[start : start + n]
+            else:
+                torque_Nm = np.take(self._ring_torque, rows, axis=0)
+                position_rad = np.take(self._ring_position, rows, axis=0)
+        if next_t >= self._next_camera_event_t:
+            self._camera_update(next_t)
+
+        torque = self._apply(torque_Nm, position_rad)
+        self._views.set_torque(torque)
+        self._torque = torque
+        self._before = self._after
+        self._observation_before = None
+        self._observation_after = None
+
+        mj_step = self._mj_step
+        for model, data in self._pairs:
+            mj_step(model, data)
+
+        self._t = next_t
+        self._set_state(self._views.state())
+        return next_t
+
+    # --- observations -----------------------------------------------------------
+
+    def robot_observation(self, t: int) -> BatchRobotObservation:
+        """``get_robot_observation(t)``: before action ``t`` (t = ``self.t``) or after it."""
+        self._check_t(t)
+        if t == self._t:
+            observation = self._observation_before
+            if observation is None:
+                observation = self._observation_before = self._robot_observation(self._before)
+        else:
+            observation = self._observation_after
+            if observation is None:
+                observation = self._observation_after = self._robot_observation(self._after)
+        return observation
+
+    def camera_observation(self, t: int) -> CameraFrames:
+        """The published object pose with each episode's position noise (what the policy sees)."""
+        self._check_t(t)
+        observation = self._noisy_camera
+        if observation is None:
+            if self._noisy:
+                timestamp = self._camera_timestamp
+                for i in np.flatnonzero(timestamp != self._seen_timestamp):  # new frames
+                    rng = self._noise_rngs[i]
+                    if rng is not None:
+                        self._noise_m[i] = rng.normal(0.0, self._noise_std_m[i], 3)
+                self._seen_timestamp = timestamp.copy()
+                position = _read_only(self._camera_position + self._noise_m)
+            else:
+                position = self._camera_position
+            observation = self._noisy_camera = CameraFrames(
+                position, self._camera_orientation, self._camera_timestamp, self._confidence
+            )
+        return observation
+
+    def true_camera_observation(self, t: int) -> CameraFrames:
+        """The published object pose without noise (what an episode is scored on)."""
+        self._check_t(t)
+        observation = self._true_camera
+        if observation is None:
+            observation = self._true_camera = CameraFrames(
+                self._camera_position,
+                self._camera_orientation,
+                self._camera_timestamp,
+                self._confidence,
+            )
+        return observation
+
+    def get_timestamp_ms(self, t: int) -> float:
+        """``TriFingerPlatform.get_timestamp_ms``: the time of step ``t`` [ms]."""
+        self._check_t(t)
+        return self.time_step_s * 1000 * t
+
+    # --- internals --------------------------------------------------------------
+
+    def _check_action(self, torque_Nm: np.ndarray, position_rad: np.ndarray) -> None:
+        if torque_Nm.shape != self._shape or position_rad.shape != self._shape:
+            raise ValueError(
+                f"torque_Nm and position_rad must have shape ({self.n}, {_N_JOINTS}) "
+                f"(one row per episode), got {torque_Nm.shape} and {position_rad.shape}"
+            )
+        if np.count_nonzero(np.isfinite(torque_Nm)) != torque_Nm.size:
+            rows = np.flatnonzero(~np.isfinite(torque_Nm).all(axis=1)).tolist()
+            raise ValueError(f"torque_Nm must be finite; NaN or inf in episode(s) {rows}")
+        if np.count_nonzero(np.isinf(position_rad)):
+            rows = np.flatnonzero(np.isinf(position_rad).any(axis=1)).tolist()
+            raise ValueError(
+                f"position_rad must be finite or NaN (no target); inf in episode(s) {rows}"
+            )
+
+    def _check_t(self, t: int) -> None:
+        if t < 0:
+            raise ValueError("Cannot access time index less than zero.")
+        if t != self._t and t != self._t + 1:
+            raise ValueError(
+                "Given time index t has to match with index of the current step or the next one."
+            )
+
+    def _set_state(self, state: np.ndarray) -> None:
+        """Keep a gathered (q, q̇, touch) as the current state, in read-only (N, ·) views."""
+        state.setflags(write=False)
+        a, b = self._split
+        n = self.n
+        self._after = (
+            state[:a].reshape(n, _N_JOINTS),
+            state[a:b].reshape(n, _N_JOINTS),
+            state[b:].reshape(n, _N_TIPS),
+        )
+
+    def _apply(self, torque_Nm: np.ndarray, position_rad: np.ndarray) -> np.ndarray:
+        """``MujocoTriFingerPlatform._apply`` on (N, 9) arrays, from the state before the step."""
+        q, qd, _ = self._after
+        pd = position_rad - q
+        pd *= PD_KP
+        pd -= PD_KD * qd
+        no_target = np.isnan(position_rad)
+        if np.count_nonzero(no_target):
+            # no PD where the target is NaN: SimFinger adds 0.0 there, and leaves the
+            # torque untouched where a whole row has no target (the signs of zeros too)
+            pd[no_target] = 0.0
+            torque = pd
+            torque += torque_Nm
+            rows = no_target.all(axis=1)
+            if np.count_nonzero(rows):
+                torque[rows] = torque_Nm[rows]
+        else:
+            torque = pd
+            torque += torque_Nm
+        np.minimum(torque, _MAX_TORQUE_NM, out=torque)
+        np.maximum(torque, _MIN_TORQUE_NM, out=torque)
+        torque -= SAFETY_KD * qd
+        np.minimum(torque, _MAX_TORQUE_NM, out=torque)
+        np.maximum(torque, _MIN_TORQUE_NM, out=torque)
+        return _read_only(torque)
+
+    def _robot_observation(self, state) -> BatchRobotObservation:
+        q, qd, touch_N = state
+        tip_force = touch_N / _TOUCH_SATURATION_N
+        tip_force += _TOUCH_NO_CONTACT
+        np.minimum(tip_force, _ONE, out=tip_force)
+        return BatchRobotObservation(q, qd, self._torque, _read_only(tip_force))
+
+    def _camera_update(self, next_t: int) -> None:
+        """``TriFingerPlatform._camera_update`` for every episode, before step ``next_t``.
+
+        A frame is taken when none is in flight and its trigger time has come, and
+        published once ``next_t`` reaches its publication time; the frame's timestamp is
+        that of step ``next_t``, as the scalar platform sets it after the step.
+        """
+        publish_t = self._publish_t
+        due = np.flatnonzero(self._camera_event_t <= next_t)
+        take = due[publish_t[due] == _NO_FRAME]  # no frame in flight and the trigger is due
+        if take.size:
+            pose = self._views.cube_pose(take)
+            self._frame_position[take] = pose[:, :3]
+            self._frame_orientation[take] = pose[:, _XYZW]
+            self._frame_timestamp[take] = self.time_step_s * 1000 * next_t / 1000
+            self._next_trigger_t[take] += self._camera_interval_steps
+            publish_t[take] = next_t + self._camera_delay_steps[take]
+        publish = due[publish_t[due] <= next_t]  # in flight and due (a delay of 0 included)
+        if publish.size:
+            position = self._camera_position.copy()
+            orientation = self._camera_orientation.copy()
+            timestamp = self._camera_timestamp.copy()
+            position[publish] = self._frame_position[publish]
+            orientation[publish] = self._frame_orientation[publish]
+            timestamp[publish] = self._frame_timestamp[publish]
+            self._camera_position = _read_only(position)
+            self._camera_orientation = _read_only(orientation)
+            self._camera_timestamp = _read_only(timestamp)
+            publish_t[publish] = _NO_FRAME
+            self._true_camera = None
+            self._noisy_camera = None
+        in_flight = publish_t[due]
+        self._camera_event_t[due] = np.where(
+            in_flight != _NO_FRAME, in_flight, self._next_trigger_t[due]
+        )
+        self._next_camera_event_t = int(self._camera_event_t.min())
