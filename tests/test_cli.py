@@ -132,6 +132,37 @@ def test_bench_backends_prints_both_simulators():
     assert "speed-up mujoco / pybullet" in proc.stdout
 
 
+def test_bench_batch_times_physics_platform_and_control():
+    proc = cli("bench", "--batch", "3", "--ticks", "2000", "--policy", "heuristic")
+    assert proc.returncode == 0, proc.stderr
+    rows = {line[:28].strip(): line[28:].split() for line in proc.stdout.splitlines()[2:]}
+    assert set(rows) == {"mj_step alone", "platform (mj_step and I/O)", "control", "loop"}
+    platform_us, control_us = (
+        float(rows["platform (mj_step and I/O)"][0]),
+        float(rows["control"][0]),
+    )
+    assert float(rows["loop"][0]) == pytest.approx(platform_us + control_us, abs=0.11)
+    assert 0 < float(rows["mj_step alone"][0]) < platform_us
+    assert_bad_input(cli("bench", "--batch", "0"), "--batch")
+
+
+def test_rollout_prints_one_line_per_batch_and_the_totals():
+    proc = cli("rollout", "--batch", "2", "--episodes", "3", "--steps", "300", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert [line.split(":")[0] for line in lines] == [
+        "batch 1/2",
+        "batch 2/2",
+        "episodes",
+        "mean score",
+        "env-steps/s",
+    ]
+    assert lines[2] == "episodes: 3" and float(lines[3].split()[-1]) < 0
+    assert_bad_input(cli("rollout", "--backend", "pybullet"), "mujoco only")
+    assert_bad_input(cli("rollout", "--episodes", "0"), "≥ 1")
+    assert_bad_input(cli("rollout", "--policy", "nope"), "unknown policy")
+
+
 @pytest.mark.slow
 def test_calibrate_writes_its_table_and_plot(tmp_path):
     proc = cli("calibrate", "--steps", "20001", "--out", str(tmp_path))

@@ -139,6 +139,11 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
     if args.backend != "mujoco":
         raise CliInputError(f"rollout steps batches on mujoco only, not {args.backend!r}")
+    if min(args.batch, args.episodes, args.steps) < 1:
+        raise CliInputError(
+            f"--batch, --episodes and --steps must be ≥ 1, got "
+            f"{args.batch}, {args.episodes}, {args.steps}"
+        )
     settings = tuple(args.set)
     load_policy(args.policy, settings)  # a bad name or setting fails before any set-up
     batches = -(-args.episodes // args.batch)
@@ -338,6 +343,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.ticks < 100:
         raise CliInputError(f"--ticks must be at least 100, got {args.ticks}")
     load_policy(args.policy)
+    if args.batch is not None:
+        from trifinger_hrl.evaluation.bench import TURN_TICKS, bench_batch
+
+        if args.batch < 1 or args.ticks < TURN_TICKS:
+            raise CliInputError(
+                f"--batch must be ≥ 1 and --ticks ≥ {TURN_TICKS}, got {args.batch}, {args.ticks}"
+            )
+        print(bench_batch(args.policy, args.batch, args.ticks, args.seed).table())
+        return 0
     if args.backends:
         results = bench_backends(args.policy, sample_trajectory(args.seed), args.ticks)
         print(backends_table(results, args.policy))
@@ -585,6 +599,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--backends",
         action="store_true",
         help="steps per second of PyBullet and MuJoCo, controller in the loop, in one run",
+    )
+    bench.add_argument(
+        "--batch",
+        type=int,
+        metavar="N",
+        help="N MuJoCo episodes in lockstep: cost per env-step beside mj_step alone",
     )
     bench.set_defaults(func=cmd_bench)
 

@@ -5,11 +5,15 @@ Every tick is timed twice with ``perf_counter``: the platform step
 (the safety layer around ``policy.act``, plus ``to_platform_action``). Both run
 in the same process at the same time, so machine noise affects them alike and
 their ratio is meaningful. ``bench_backends`` times PyBullet and MuJoCo the same
-way, their loops taking turns.
+way, their loops taking turns. ``bench_batch`` times N MuJoCo episodes in lockstep
+(``run_batch``) and, every ``TURN_TICKS``, ``mj_step`` alone on copies of the same
+episodes' states: the physics' own cost, the ceiling of any controller.
 """
 
 from __future__ import annotations
 
+import copy
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -178,3 +182,77 @@ def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
         f"controller in the loop, {mj.bare_steps_per_s / pb.bare_steps_per_s:.1f}x platform alone"
     )
     return "\n".join(rows)
+
+
+BARE_STEPS = 20  # mj_step calls per episode copy in each bare timing
+
+
+@dataclass(frozen=True)
+class BatchThroughput:
+    """Mean cost per env-step (one episode's 1 kHz step) of a lockstep batch [µs]."""
+
+    policy: str
+    episodes: int
+    ticks: int
+    platform_us: float  # BatchedMujocoPlatform.step and the observations, ÷ N
+    control_us: float  # safety layer and policy over the batch, ÷ N
+    mj_step_us: float  # mj_step alone on copies of the same states
+
+    def table(self) -> str:
+        loop_us = self.platform_us + self.control_us
+        rows = [
+            f"bench --batch {self.episodes}: policy '{self.policy}', {self.ticks} ticks "
+            f"(means per env-step; mj_step alone timed every {TURN_TICKS} ticks in the same run)",
+            f"{'':28s}{'[us/env-step]':>15s}{'[env-steps/s]':>15s}",
+            f"{'mj_step alone':28s}{self.mj_step_us:15.1f}{1e6 / self.mj_step_us:15.0f}",
+            f"{'platform (mj_step and I/O)':28s}{self.platform_us:15.1f}",
+            f"{'control':28s}{self.control_us:15.1f}",
+            f"{'loop':28s}{loop_us:15.1f}{1e6 / loop_us:15.0f}",
+        ]
+        return "\n".join(rows)
+
+
+def bench_batch(
+    policy_name: str, episodes: int, ticks: int, seed: int = 0, progress: bool = True
+) -> BatchThroughput:
+    """``episodes`` nominal MuJoCo episodes (trajectory seeds ``seed …``) in lockstep."""
+    import mujoco
+
+    from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+    from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+    from trifinger_hrl.runtime.batch import run_batch
+    from trifinger_hrl.task import sample_trajectory
+
+    platform = BatchedMujocoPlatform([None] * episodes)
+    policy = load_policy(policy_name, n=episodes, kinematics=ClosedFormKinematics())
+    timer = TickTimer(ticks)
+    bare_s: list[float] = []
+
+    def time_bare_physics(k: int) -> None:
+        if k % TURN_TICKS != TURN_TICKS - 1:
+            return
+        copies = [(m, copy.copy(d)) for m, d in zip(platform.models, platform.datas, strict=True)]
+        start = time.perf_counter()
+        for _ in range(BARE_STEPS):
+            for model, data in copies:
+                mujoco.mj_step(model, data)
+        bare_s.append((time.perf_counter() - start) / (BARE_STEPS * episodes))
+
+    run_batch(
+        policy,
+        [sample_trajectory(seed + i) for i in range(episodes)],
+        platform,
+        ticks,
+        progress=progress,
+        safety_config=SIMULATION_SAFETY,
+        timer=timer,
+        after_tick=time_bare_physics,
+    )
+    return BatchThroughput(
+        policy=policy_name,
+        episodes=episodes,
+        ticks=ticks,
+        platform_us=float(timer.platform_s[: timer.n].mean()) * 1e6 / episodes,
+        control_us=float(timer.control_s[: timer.n].mean()) * 1e6 / episodes,
+        mj_step_us=float(np.mean(bare_s)) * 1e6,
+    )

@@ -17,7 +17,7 @@ returning ``RobotStates`` (with ``torque_Nm``) and ``CameraFrames``
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from tqdm import tqdm
@@ -29,6 +29,7 @@ from trifinger_hrl.runtime.episode import (
     SATURATED_TORQUE_NM,
     EpisodeResult,
     EpisodeTrace,
+    TickTimer,
     fractions,
 )
 from trifinger_hrl.task import Trajectory, step_costs
@@ -42,10 +43,14 @@ def run_batch(
     progress: bool = False,
     *,
     safety_config: SafetyConfig,
+    timer: TickTimer | None = None,
+    after_tick: Callable[[int], None] | None = None,
 ) -> list[EpisodeResult]:
     """Run ``len(trajectories)`` episodes of ``n_steps`` ticks together; one result each.
 
     Each result's ``wall_s`` is its share of the batch's wall time (the batch time ÷ N).
+    ``timer`` records each tick's platform and control time (``bench --batch``);
+    ``after_tick(k)`` is called after tick ``k``, outside both.
     """
     n = len(trajectories)
     if getattr(platform, "n", n) != n or getattr(policy, "n", n) != n:
@@ -59,11 +64,14 @@ def run_batch(
     torque = np.zeros((n, robot.N_JOINTS))  # the first action: a hold
     position = np.tile(clip_joint_targets(robot.JOINT_POS_DEFAULT_RAD), (n, 1))
     bar = tqdm(total=n_steps * n, unit="step", unit_scale=True, disable=not progress)
-    start = time.perf_counter()
+    clock = time.perf_counter
+    start = clock()
     for k in range(n_steps):
+        tick_start = clock()
         t = platform.step(torque, position)
         robots = platform.robot_observation(t)
         camera = platform.camera_observation(t)
+        control_start = clock()
         cube_pos_world_m[k] = platform.true_camera_observation(t).position_m
         saturated = np.abs(robots.torque_Nm) >= SATURATED_TORQUE_NM
         saturated_ticks += saturated.reshape(n, robot.N_FINGERS, 3).any(axis=2)
@@ -71,6 +79,10 @@ def run_batch(
             safe = safety.command_batch(t, robots, camera, policy.act_batch)
             torque = clip_torque(safe.torque_Nm)
             position = clip_joint_targets(safe.position_rad)
+        if timer is not None:
+            timer.add(control_start - tick_start, clock() - control_start)
+        if after_tick is not None:
+            after_tick(k)
         if k % 1000 == 999:
             bar.update(1000 * n)
     wall_s = time.perf_counter() - start
