@@ -118,7 +118,16 @@ class ContactPlannerPolicy(Policy):
 
     @property
     def phase_changes(self) -> list[tuple[float, str]]:
-        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes[0]]
+        return self.phase_changes_of(0)
+
+    @property
+    def drops_per_episode(self) -> np.ndarray:
+        """(N,) drops (or lost contacts) of each episode so far."""
+        return self.skills.drops
+
+    def phase_changes_of(self, episode: int) -> list[tuple[float, str]]:
+        """``(time [s], phase)`` at every phase change of ``episode``."""
+        return [(time_s, phase.value) for time_s, phase in self.skills.phase_changes[episode]]
 
     @property
     def held(self) -> np.ndarray:

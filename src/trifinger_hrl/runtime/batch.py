@@ -10,8 +10,9 @@ once the episodes end, over arrays, with the official formula.
 The platform is anything with ``step(torque (N, 9), position (N, 9)) -> t`` and
 ``robot_observation(t)``, ``camera_observation(t)``, ``true_camera_observation(t)``
 returning ``RobotStates`` (with ``torque_Nm``) and ``CameraFrames``
-(``platform.mujoco_batch.BatchedMujocoPlatform``); the policy has ``reset_batch`` and
-``act_batch`` (``planner.learned.ContactPlannerPolicy``).
+(``platform.mujoco_batch.BatchedMujocoPlatform``); the policy has ``reset_batch``,
+``act_batch``, ``drops_per_episode`` and ``phase_changes_of`` (``planner.learned.
+ContactPlannerPolicy``).
 """
 
 from __future__ import annotations
@@ -113,10 +114,10 @@ def _result(policy, safety, i, trajectory, cube_pos_world_m, saturated_ticks, n_
         steps=n_steps,
         wall_s=wall_s,
         commands_over_limits=counts.command_over_limits,
-        drops=int(policy.skills.drops[i]),
+        drops=int(policy.drops_per_episode[i]),
         interventions=counts,
         trace=EpisodeTrace(cube_pos_world_m.copy(), goal_world_m, cost),
-        phase_changes=tuple((t_s, p.value) for t_s, p in policy.skills.phase_changes[i]),
+        phase_changes=tuple(policy.phase_changes_of(i)),
         saturated_fraction_per_finger=fractions(saturated_ticks, n_steps),
         clipped_fraction_per_finger=fractions(safety.clipped_ticks[i], n_steps),
     )

@@ -9,7 +9,7 @@ Phases::
   (``clearance`` out from the face), then the contact itself, pressed
   ``squeeze_depth`` into the face.
 - GRASP: hold the contact targets and ramp the squeezing force in.
-- CARRY: the cube reference follows the ``CarryPlan``; fingertip targets are the
+- CARRY: the cube reference follows its carry plan (``CarryPlans``); fingertip targets are the
   reference plus the grasp's fixed offsets, plus an integral correction of the
   estimated cube error. Grasp forces come from the QP for the wrench
   ``m (a_ref + g)``. ``carry_mode`` picks how the targets are tracked:
