@@ -290,6 +290,11 @@ def settings_markdown() -> str:
         ),
         ("mesh hulls", f"≤ {p.hull_vertices} vertices", "speed (1.7× per step)"),
         (
+            "convex collision tolerance",
+            f"{p.ccd_tolerance_m:g} m",
+            "speed (about 2× per step against 1e-06); this table unchanged",
+        ),
+        (
             "PD gains, torque bound, safety damping",
             "kp 15/15/9, kd 0.5/1/0.5, 0.396 N·m, 0.08/0.08/0.04",
             "SimFinger",

@@ -67,6 +67,9 @@ class MujocoPhysics:
     MuJoCo takes the larger margin of a pair and holds that distance;
     ``hull_vertices``: MuJoCo collides meshes by their convex hulls, here capped in
     size (a 64-point hull of the 1 cm fingertip is off the sphere by ~0.1 mm);
+    ``ccd_tolerance_m``: when MuJoCo's convex collision stops refining a distance, on
+    the scale of the hulls' own error; MuJoCo's default of 1e-6 m costs about twice
+    as much per step and changes nothing in the calibration table;
     ``joint_damping_Nms_per_rad`` and ``joint_armature_kgm2`` stand in for PyBullet's
     link velocity damping (see ``trifinger-hrl calibrate``).
     """
@@ -84,6 +87,7 @@ class MujocoPhysics:
     cube_margin_m: float = 0.001  # PyBullet's cube rests 1.0 mm above the table
     finger_margin_m: float = 0.002  # PyBullet holds the tip centre 12 mm off a face (r 10 mm)
     hull_vertices: int = 64  # per collision mesh; the full hulls cost 1.7× per step
+    ccd_tolerance_m: float = 1e-4  # convex collision tolerance (MuJoCo's default 1e-6)
     timestep_s: float = robot.CONTROL_DT_S
 
 
@@ -160,6 +164,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     spec.option.gravity = [0.0, 0.0, -9.81]
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = physics.impratio
+    spec.option.ccd_tolerance = physics.ccd_tolerance_m
 
     for site_name, (parent, offset) in tip_offsets.items():
         spec.body(parent).add_site(name=site_name, pos=offset, size=[TOUCH_RADIUS_M, 0, 0])
