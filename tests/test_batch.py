@@ -167,3 +167,34 @@ def test_hold_policy_has_no_batch():
 
     with pytest.raises(UnknownPolicyError, match="one episode"):
         trifinger_hrl.load_policy("hold", n=2)
+
+
+def test_grasp_qps_solved_together_equal_those_solved_alone():
+    from trifinger_hrl.control.grasp_qp import GraspForceQP
+
+    qp = GraspForceQP()
+    rng = np.random.default_rng(3)
+    normals = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+    centres = rng.uniform(-0.05, 0.05, (4, 3)) + [0.0, 0.0, 0.06]
+    contacts = centres[:, None, :] - 0.0325 * normals + rng.normal(0.0, 0.003, (4, 3, 3))
+    wrenches = np.concatenate([rng.normal([0, 0, 0.92], 0.2, (4, 3)), np.zeros((4, 3))], axis=1)
+    forces, residuals = qp.solve_batch(
+        contacts, np.tile(normals, (4, 1, 1)), centres, wrenches, [qp.constraints(normals)] * 4
+    )
+    for k in range(4):
+        alone = qp.solve(contacts[k], normals, centres[k], wrenches[k])
+        np.testing.assert_array_equal(forces[k], alone.forces_world_N)
+        assert residuals[k] == alone.residual
+
+
+def test_mujoco_jobs_are_grouped_into_lockstep_batches():
+    from trifinger_hrl.evaluation.evaluate import MAX_BATCH, EpisodeJob, batches
+
+    def job(i, backend="mujoco", policy="sac", settings=()):
+        return EpisodeJob(i, i, "", policy, "", False, 100, settings, "nominal", backend)
+
+    assert [len(b) for b in batches([job(i) for i in range(10)], workers=2)] == [5, 5]
+    sizes = [len(b) for b in batches([job(i) for i in range(2 * MAX_BATCH + 2)], workers=1)]
+    assert sizes == [MAX_BATCH, MAX_BATCH, 2]
+    mixed = [job(0), job(1, backend="pybullet"), job(2, policy="hold"), job(3, settings=("a=1",))]
+    assert sorted(tuple(j.index for j in b) for b in batches(mixed, workers=1)) == [(0,), (3,)]
