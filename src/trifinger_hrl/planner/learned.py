@@ -156,8 +156,7 @@ class ContactPlannerPolicy(Policy):
             RobotStates.from_observation(robot_observation),
             CameraFrames.from_observation(camera_observation),
         )
-        position = commands.position_rad[0]
-        return JointCommand(commands.torque_Nm[0], None if np.isnan(position[0]) else position)
+        return commands.command()
 
     def act_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
         """Commands of all episodes for the next tick; a planner decides where one is due."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.platform.command import JointCommand
 
 
 @dataclass(frozen=True)
@@ -68,3 +69,16 @@ class JointCommands:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return self.torque_Nm, self.position_rad
+
+    @classmethod
+    def of(cls, command: JointCommand) -> JointCommands:
+        """One command as a one-row batch (no target: a row of NaN)."""
+        position = np.full(robot.N_JOINTS, np.nan) if command.position is None else command.position
+        return cls(command.torque[None], position[None])
+
+    def command(self, episode: int = 0) -> JointCommand:
+        """Row ``episode`` as a ``JointCommand`` (position None where the row is NaN)."""
+        position = self.position_rad[episode]
+        return JointCommand.trusted(
+            self.torque_Nm[episode], None if np.isnan(position[0]) else position
+        )

@@ -217,8 +217,7 @@ class SafetyLayer:
             command = act(t, robot_observation, camera_observation)
             if not isinstance(command, JointCommand):
                 return JointCommands(np.full((1, 9), np.nan), np.full((1, 9), np.nan))
-            position = np.full(9, np.nan) if command.position is None else command.position
-            return JointCommands(command.torque[None], position[None])
+            return JointCommands.of(command)
 
         return self.command_one(t, robot_observation, camera_observation, act_batch)
 
@@ -232,17 +231,15 @@ class SafetyLayer:
             camera = CameraFrames(
                 np.full((1, 3), np.nan), np.full((1, 4), np.nan), np.zeros(1), np.zeros(1)
             )
-        safe = self.command_batch(t, RobotStates.from_observation(robot_observation), camera, act)
-        position = safe.position_rad[0]
-        return JointCommand.trusted(safe.torque_Nm[0], None if np.isnan(position[0]) else position)
+        return self.command_batch(
+            t, RobotStates.from_observation(robot_observation), camera, act
+        ).command()
 
     def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
         """``filter_batch`` of one finite command."""
-        position = np.full(9, np.nan) if command.position is None else command.position
-        torque, position = self.filter_batch(
-            command.torque[None], position[None], np.asarray(q)[None], np.asarray(dq)[None]
-        )
-        return JointCommand.trusted(torque[0], None if np.isnan(position[0, 0]) else position[0])
+        rows = JointCommands.of(command)
+        safe = self.filter_batch(*rows.arrays(), np.asarray(q)[None], np.asarray(dq)[None])
+        return JointCommands(*safe).command()
 
     # -- N episodes ---------------------------------------------------------------------
     def command_batch(

@@ -234,8 +234,7 @@ class GraspAndCarry:
             RobotStates.from_observation(robot_observation),
             CameraFrames.from_observation(camera_observation),
         )
-        position = commands.position_rad[0]
-        return JointCommand(commands.torque_Nm[0], None if np.isnan(position[0]) else position)
+        return commands.command()
 
     def step_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
         """Commands for the next tick of every episode from the observations of step ``t``."""
