@@ -292,7 +292,7 @@ def settings_markdown() -> str:
         (
             "convex collision tolerance",
             f"{p.ccd_tolerance_m:g} m",
-            "speed (3–25 % per step against 1e-06); this table unchanged",
+            "speed (MuJoCo's default 1e-06); this table unchanged",
         ),
         (
             "PD gains, torque bound, safety damping",

@@ -68,9 +68,8 @@ class MujocoPhysics:
     ``hull_vertices``: MuJoCo collides meshes by their convex hulls, here capped in
     size (a 64-point hull of the 1 cm fingertip is off the sphere by ~0.1 mm);
     ``ccd_tolerance_m``: when MuJoCo's convex collision stops refining a distance, on
-    the scale of the hulls' own error; MuJoCo's default of 1e-6 m costs 3–25 % more
-    per step with the fingertips on the cube and changes nothing in the calibration
-    table;
+    the scale of the hulls' own error (MuJoCo's default is 1e-6 m; the looser one is a
+    little faster and leaves the calibration table as it was);
     ``joint_damping_Nms_per_rad`` and ``joint_armature_kgm2`` stand in for PyBullet's
     link velocity damping (see ``trifinger-hrl calibrate``).
     """
