@@ -75,19 +75,11 @@ def make_platform(
         return robot_fingers.TriFingerPlatformWithObjectFrontend()
     delay = robot.CAMERA_DELAY_STEPS if dynamics is None else dynamics.camera_delay_steps
     if backend == "mujoco":
-        from trifinger_hrl.platform.mujoco_model import NOMINAL_PHYSICS, MujocoPhysics
+        from trifinger_hrl.platform.mujoco_model import physics_of
         from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
 
-        physics = NOMINAL_PHYSICS
-        if dynamics is not None:
-            physics = MujocoPhysics(
-                cube_mass_kg=dynamics.cube_mass_kg,
-                cube_friction=dynamics.cube_friction,
-                tip_friction=dynamics.tip_friction,
-                joint_damping_Nms_per_rad=dynamics.joint_damping_Nms_per_rad,
-            )
         platform = MujocoTriFingerPlatform(
-            camera_delay_steps=delay, physics=physics, keep_action_log=keep_action_log
+            camera_delay_steps=delay, physics=physics_of(dynamics), keep_action_log=keep_action_log
         )
     else:
         from trifinger_hrl.official import TriFingerPlatform, move_cube

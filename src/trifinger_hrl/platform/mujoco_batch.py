@@ -35,7 +35,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.platform.arrays import CameraFrames, RobotStates
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
-from trifinger_hrl.platform.mujoco_model import NOMINAL_PHYSICS, MujocoPhysics, build_model
+from trifinger_hrl.platform.mujoco_model import MujocoPhysics, build_model, physics_of
 from trifinger_hrl.platform.mujoco_sim import (
     CAMERA_RATE_FPS,
     MAX_MOTOR_TORQUE_NM,
@@ -74,18 +74,6 @@ class BatchRobotObservation(RobotStates):
 
     torque_Nm: np.ndarray
     tip_force: np.ndarray
-
-
-def physics_of(sample: DynamicsSample | None) -> MujocoPhysics:
-    """The ``MujocoPhysics`` that ``make_platform("mujoco", dynamics=sample)`` builds."""
-    if sample is None:
-        return NOMINAL_PHYSICS
-    return MujocoPhysics(
-        cube_mass_kg=sample.cube_mass_kg,
-        cube_friction=sample.cube_friction,
-        tip_friction=sample.tip_friction,
-        joint_damping_Nms_per_rad=sample.joint_damping_Nms_per_rad,
-    )
 
 
 class _DataViews:

@@ -23,10 +23,14 @@ import math
 import pathlib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trifinger_hrl import robot
+
+if TYPE_CHECKING:
+    from trifinger_hrl.platform.randomized import DynamicsSample
 
 FINGER_ANGLES_DEG = (0, 120, 240)
 JOINT_NAMES = tuple(
@@ -92,6 +96,18 @@ class MujocoPhysics:
 
 
 NOMINAL_PHYSICS = MujocoPhysics()
+
+
+def physics_of(sample: DynamicsSample | None) -> MujocoPhysics:
+    """The physics of a ``DynamicsSample`` (masses, frictions, damping); nominal for None."""
+    if sample is None:
+        return NOMINAL_PHYSICS
+    return MujocoPhysics(
+        cube_mass_kg=sample.cube_mass_kg,
+        cube_friction=sample.cube_friction,
+        tip_friction=sample.tip_friction,
+        joint_damping_Nms_per_rad=sample.joint_damping_Nms_per_rad,
+    )
 
 
 @dataclass(frozen=True)
