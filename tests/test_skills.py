@@ -6,6 +6,7 @@ import pytest
 import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeStateEstimator
+from trifinger_hrl.control.quintic import quintic_path
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming, segment_duration_s
@@ -85,12 +86,31 @@ def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
         reference(midpoint_s), TRAJECTORY.goals_world_m[:2].mean(axis=0), atol=1e-12
     )
     d = np.linalg.norm(TRAJECTORY.goals_world_m[1] - TRAJECTORY.goals_world_m[0])
-    assert plans.duration_s[1, 1] == pytest.approx(max(0.5, 1.875 * d / timing.peak_speed_mps))
+    assert plans.duration_s[1, 1] == pytest.approx(
+        max(0.5, 1.875 * d / timing.peak_speed_mps, np.sqrt(5.7735 * d / timing.peak_accel_mps2))
+    )
     assert segment_duration_s(np.zeros(3), np.zeros(3), timing) == timing.min_duration_s
     np.testing.assert_allclose(reference(100.0), TRAJECTORY.goals_world_m[2])
     # a plan started later, from elsewhere, runs on its own
     plans.start(0, TRAJECTORY, 6.0, np.array([0.05, 0.05, 0.0325]))
     np.testing.assert_allclose(plans.evaluate(6.0, [0])[0][0], [0.05, 0.05, 0.0325])
+
+
+@pytest.mark.parametrize("distance_m", [0.02, 0.08, 0.3])
+def test_carry_segments_keep_to_the_speed_and_acceleration_bounds(distance_m):
+    timing = CarryTiming(peak_speed_mps=0.25, peak_accel_mps2=0.5, min_duration_s=0.1)
+    end = np.array([distance_m, 0.0, 0.0])
+    duration_s = segment_duration_s(np.zeros(3), end, timing)
+    times_s = np.linspace(0.0, duration_s, 20001)
+    _, velocity, acceleration = quintic_path(
+        np.zeros((1, 3)), end[None], np.array([duration_s]), np.zeros(1), times_s[:, None]
+    )
+    peak_speed, peak_accel = np.abs(velocity[..., 0]).max(), np.abs(acceleration[..., 0]).max()
+    assert peak_speed <= timing.peak_speed_mps + 1e-9
+    assert peak_accel <= timing.peak_accel_mps2 + 1e-9
+    # the tighter bound is met with equality: the segment is no slower than it must be
+    tight = max(peak_speed / timing.peak_speed_mps, peak_accel / timing.peak_accel_mps2)
+    assert tight == pytest.approx(1.0, abs=1e-6)
 
 
 def test_skill_config_rejects_unknown_mode():
@@ -260,3 +280,25 @@ def test_a_heavy_cube_is_held_on_its_first_lift(settings, drops):
     if drops == 0:
         cube = result.trace.cube_pos_world_m[-1]
         assert np.linalg.norm(cube - trajectory.goals_world_m[0]) < 0.01
+
+
+@pytest.mark.parametrize(
+    "settings, drops",
+    [
+        ((), 0),  # the 14 cm lift to the first goal keeps to 0.5 m/s² and lasts 1.28 s
+        # without the acceleration bound it lasts 1.06 s, and the cube is lost at 5.9 s
+        (("timing.peak_accel_mps2=1e9",), 1),
+    ],
+)
+def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
+    """Regression: trajectory seed 6 with its perturbed dynamics (cube ×1.09, friction ×0.77,
+    σ = 2 mm), MuJoCo, the first 7 s; its first goal is at the arena's edge."""
+    from trifinger_hrl.evaluation.rollout import episode_dynamics
+    from trifinger_hrl.platform import make_platform
+    from trifinger_hrl.task import sample_trajectory
+
+    platform = make_platform("mujoco", episode_dynamics("perturbed", 6), keep_action_log=False)
+    trajectory = sample_trajectory(6)
+    policy = trifinger_hrl.load_policy("sac", settings)
+    result = run_episode(policy, trajectory, platform, 7000, safety_config=SIMULATION_SAFETY)
+    assert result.drops == drops

@@ -18,21 +18,39 @@ from trifinger_hrl import robot
 from trifinger_hrl.control.quintic import check_durations, quintic_path
 from trifinger_hrl.task import Trajectory
 
+QUINTIC_PEAK_SPEED = 1.875  # max of ṡ·T over a quintic
+QUINTIC_PEAK_ACCEL = 10.0 / np.sqrt(3.0)  # max of |s̈|·T² over a quintic
+
 
 @dataclass(frozen=True)
 class CarryTiming:
-    peak_speed_mps: float = 0.25  # quintic peak speed 1.875·d/T sets the duration T
+    """How fast the cube is carried from goal to goal.
+
+    A segment of length ``d`` [m] lasts the longest of ``min_duration_s``,
+    ``1.875 d / peak_speed_mps`` and ``√(5.77 d / peak_accel_mps2)``: the speed bound
+    sets long moves, the acceleration bound sets short ones (a quintic's peak
+    acceleration ``5.77 d / T²`` grows as its duration shrinks).
+    """
+
+    peak_speed_mps: float = 0.25
+    peak_accel_mps2: float = 0.5
     min_duration_s: float = 0.5
     anticipation_s: float = 0.14  # mean camera lag: 90 ms delay + half a 100 ms frame
 
     def __post_init__(self) -> None:
         check_durations("timing.min_duration_s", self.min_duration_s)
         check_durations("timing.peak_speed_mps", self.peak_speed_mps)
+        check_durations("timing.peak_accel_mps2", self.peak_accel_mps2)
 
 
 def segment_duration_s(start: np.ndarray, end: np.ndarray, timing: CarryTiming) -> float:
+    """Duration [s] of the quintic from ``start`` to ``end`` [m] (``CarryTiming``)."""
     distance = float(np.linalg.norm(np.asarray(end) - np.asarray(start)))
-    return max(timing.min_duration_s, 1.875 * distance / timing.peak_speed_mps)
+    return max(
+        timing.min_duration_s,
+        QUINTIC_PEAK_SPEED * distance / timing.peak_speed_mps,
+        float(np.sqrt(QUINTIC_PEAK_ACCEL * distance / timing.peak_accel_mps2)),
+    )
 
 
 class CarryPlans:
