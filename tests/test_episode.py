@@ -96,3 +96,36 @@ def test_replay_rejects_short_log_without_patch(trajectory, tmp_path):
     result = replay_log(tmp_path / "short.p", trajectory)
     assert not result.verified
     assert "episode length" in result.message
+
+
+def test_saturation_and_clipping_are_counted_per_finger(trajectory):
+    """Finger 1 asks for twice the torque limit: the safety layer clips it on every tick and
+    the platform applies the limit; fingers 0 and 2 ask for a tenth of it and are neither."""
+    from trifinger_hrl.platform.command import JointCommand
+    from trifinger_hrl.runtime.policy import Policy
+
+    class PushFingerOne(Policy):
+        def act(self, t, robot_observation, camera_observation):
+            torque = np.full(robot.N_JOINTS, 0.1 * robot.TORQUE_LIMIT_NM)
+            torque[3:6] = 2.0 * robot.TORQUE_LIMIT_NM
+            return JointCommand(torque)
+
+    applied = []
+    platform = trifinger_hrl.make_platform("mujoco", keep_action_log=False)
+    result = run_episode(
+        PushFingerOne(),
+        trajectory,
+        platform,
+        200,
+        on_tick=lambda tick: applied.append(tick.robot_observation.torque),
+        safety_config=SIMULATION_SAFETY,
+        score=False,
+    )
+    # 200 ticks, 199 commands: the first tick applies the loop's initial hold
+    assert result.clipped_fraction_per_finger == pytest.approx((0.0, 199 / 200, 0.0))
+    # the applied torque is at the limit while finger 1 is slow; the platform's velocity
+    # damping takes it under the limit while the finger swings
+    at_limit = np.abs(np.array(applied)) >= 0.99 * robot.TORQUE_LIMIT_NM
+    expected = at_limit.reshape(200, robot.N_FINGERS, 3).any(axis=2).mean(axis=0)
+    assert result.saturated_fraction_per_finger == pytest.approx(tuple(expected))
+    assert expected[0] == expected[2] == 0.0 and expected[1] > 0.3

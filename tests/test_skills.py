@@ -302,3 +302,22 @@ def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     policy = trifinger_hrl.load_policy("sac", settings)
     result = run_episode(policy, trajectory, platform, 7000, safety_config=SIMULATION_SAFETY)
     assert result.drops == drops
+
+
+@pytest.mark.parametrize("angle_deg", [30, 270])
+def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg):
+    """The cube placed 15 cm out, where the wall pushes it 3.5 mm inwards and it rests
+    against it (a corner at 19.1 cm), the goal in the centre: the approach (the same path
+    as after a drop) reaches its faces, and the cube is carried to the goal (MuJoCo)."""
+    from trifinger_hrl.official import move_cube
+    from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
+
+    angle = np.deg2rad(angle_deg)
+    start = [0.15 * np.cos(angle), 0.15 * np.sin(angle), robot.CUBE_WIDTH_M / 2]
+    platform = MujocoTriFingerPlatform(initial_object_pose=move_cube.Pose(position=start))
+    goal = np.array([0.0, 0.0, 0.06])
+    trajectory = parse_trajectory([(0, goal.tolist())])
+    policy = trifinger_hrl.load_policy("default")
+    result = run_episode(policy, trajectory, platform, 5000, safety_config=SIMULATION_SAFETY)
+    assert result.drops == 0 and policy.status == Phase.CARRY.value
+    assert np.linalg.norm(result.trace.cube_pos_world_m[-1] - goal) < 0.01
