@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# A path of length d [m] and duration T [s] peaks at 1.875 d / T in speed (the max of
+# ds/dτ) and at 5.77 d / T² in acceleration (the max of |d²s/dτ²|, 10/√3 at τ ≈ 0.21 and 0.79).
+PEAK_SPEED_FACTOR = 1.875
+PEAK_ACCEL_FACTOR = 10.0 / np.sqrt(3.0)
+
 
 def quintic_scaling(t_s, duration_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(s, ṡ [1/s], s̈ [1/s²])`` at times ``t_s``, clamped to ``[0, duration_s]``.

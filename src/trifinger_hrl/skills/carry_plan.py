@@ -15,11 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.control.quintic import check_durations, quintic_path
+from trifinger_hrl.control.quintic import (
+    PEAK_ACCEL_FACTOR,
+    PEAK_SPEED_FACTOR,
+    check_durations,
+    quintic_path,
+)
 from trifinger_hrl.task import Trajectory
-
-QUINTIC_PEAK_SPEED = 1.875  # max of ṡ·T over a quintic
-QUINTIC_PEAK_ACCEL = 10.0 / np.sqrt(3.0)  # max of |s̈|·T² over a quintic
 
 
 @dataclass(frozen=True)
@@ -48,8 +50,8 @@ def segment_duration_s(start: np.ndarray, end: np.ndarray, timing: CarryTiming) 
     distance = float(np.linalg.norm(np.asarray(end) - np.asarray(start)))
     return max(
         timing.min_duration_s,
-        QUINTIC_PEAK_SPEED * distance / timing.peak_speed_mps,
-        float(np.sqrt(QUINTIC_PEAK_ACCEL * distance / timing.peak_accel_mps2)),
+        PEAK_SPEED_FACTOR * distance / timing.peak_speed_mps,
+        float(np.sqrt(PEAK_ACCEL_FACTOR * distance / timing.peak_accel_mps2)),
     )
 
 
