@@ -26,11 +26,11 @@ from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.platform.factory import check_backend, make_platform
-from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges
+from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import EpisodeLoop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
-from trifinger_hrl.task import paper_reward, sample_trajectory
+from trifinger_hrl.task import Trajectory, paper_reward, sample_trajectory
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,15 @@ class PlannerEnvConfig:
 
     def __post_init__(self) -> None:
         check_backend(self.backend, simulators_only=True)
+
+
+def draw_episode(
+    rng: np.random.Generator, dynamics: DynamicsRanges | None
+) -> tuple[Trajectory, DynamicsSample]:
+    """A training episode's official trajectory and dynamics (None: nominal), drawn from
+    ``rng``; the environment's ``reset(seed=s)`` draws them from ``default_rng(s)``."""
+    trajectory = sample_trajectory(int(rng.integers(2**31)))
+    return trajectory, (dynamics or NOMINAL).sample(rng)
 
 
 class HighLevelEnv(gym.Env):
@@ -59,8 +68,7 @@ class HighLevelEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        trajectory = sample_trajectory(int(self.np_random.integers(2**31)))
-        dynamics = (self.config.dynamics or NOMINAL).sample(self.np_random)
+        trajectory, dynamics = draw_episode(self.np_random, self.config.dynamics)
         platform = make_platform(self.config.backend, dynamics, keep_action_log=False)
         self._loop = EpisodeLoop(
             self.policy,

@@ -121,13 +121,17 @@ class NumpyActor:
     def _layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [*self.hidden_layers, (self.mu_weight, self.mu_bias)]
 
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
-        """Action(s) ``a`` (float64) for observation(s) of shape ``(..., observation_dim)``."""
+    def features(self, observation: np.ndarray) -> np.ndarray:
+        """The last hidden layer ``h_K`` (float64) for observation(s) ``(..., observation_dim)``."""
         h = np.asarray(observation, dtype=np.float32).astype(np.float64)
         sigma = ACTIVATIONS[self.activation]
         for weight, bias in self.hidden_layers:
             h = sigma(h @ weight.T + bias)
-        squashed = np.tanh(h @ self.mu_weight.T + self.mu_bias)
+        return h
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """Action(s) ``a`` (float64) for observation(s) of shape ``(..., observation_dim)``."""
+        squashed = np.tanh(self.features(observation) @ self.mu_weight.T + self.mu_bias)
         return self.action_low + (squashed + 1.0) * (self.action_high - self.action_low) / 2
 
     def arrays(self) -> dict[str, np.ndarray]:

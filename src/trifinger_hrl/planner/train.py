@@ -97,14 +97,112 @@ class _Checkpoint:
 
 
 def _resumed_options(options_file: Path, given: TrainOptions) -> TrainOptions:
-    """The run's saved options; only ``--steps`` and ``--envs`` come from the new command."""
+    """The run's saved options; only ``--steps``, ``--episodes``, ``--envs`` and ``--workers``
+    come from the new command."""
     try:
         saved = json.loads(options_file.read_text())
         saved["out"] = Path(saved["out"])
         run = TrainOptions(**saved)
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise TrainingError(f"--resume: cannot read {options_file}: {err}") from None
-    return dataclasses.replace(run, out=given.out, steps=given.steps, envs=given.envs, resume=True)
+    return dataclasses.replace(
+        run,
+        out=given.out,
+        steps=given.steps,
+        episodes=given.episodes,
+        envs=given.envs,
+        workers=given.workers,
+        resume=True,
+    )
+
+
+def _buffer_size(options: TrainOptions) -> int:
+    """Room for every decision of the run (about 13 per episode, 30 allowed)."""
+    return max(10_000, 2 * options.steps, 30 * options.episodes)
+
+
+def _sac_model(SAC, configure, options: TrainOptions, env, checkpoint: _Checkpoint, state: dict):
+    """The checkpoint's model and replay buffer (``--resume``), else a new SAC; logging to
+    ``OUT/logs/session_N``."""
+    if options.resume:
+        model = SAC.load(checkpoint.model, env=env, device="cpu")
+        model.load_replay_buffer(checkpoint.buffer)
+    else:
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=options.learning_rate,
+            buffer_size=_buffer_size(options),
+            learning_starts=options.learning_starts,
+            batch_size=options.batch_size,
+            gamma=options.gamma,
+            train_freq=1,
+            gradient_steps=options.gradient_steps,
+            ent_coef=f"auto_{options.initial_entropy}",
+            policy_kwargs={"net_arch": [options.hidden, options.hidden]},
+            seed=options.seed,
+            device="cpu",
+        )
+    log_dir = options.out / "logs" / f"session_{state['session']}"
+    model.set_logger(configure(str(log_dir), ["csv", "tensorboard"]))
+    return model
+
+
+class _RunLog:
+    """The CSV logs and the best model of the batched path (``batch_train``)."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+
+    def episode(self, state: dict, summary) -> None:
+        _append_csv(
+            self.out / "episodes.csv",
+            {
+                "step": state["steps"],
+                "episode": state["episodes"],
+                "paper_reward": round(summary.paper_reward, 3),
+                "reward": round(summary.episode_return, 3),
+                "official_score": round(summary.score, 1),
+                "wall_s": round(state["wall_s"], 1),
+                "drops": summary.drops,
+            },
+        )
+
+    def evaluation(self, state: dict, score: float) -> None:
+        _append_csv(
+            self.out / "evaluations.csv",
+            {
+                "step": state["steps"],
+                "official_score": round(score, 1),
+                "wall_s": round(state["wall_s"], 1),
+                "episodes": state["episodes"],
+            },
+        )
+
+    def best(self, state: dict, score: float, model_zip: bytes, actor) -> None:
+        """The model the evaluation followed (saved as bytes) and its numpy actor."""
+        with atomic_path(self.out / "best_model.zip", suffix=".zip") as tmp:
+            Path(tmp).write_bytes(model_zip)
+        actor.save(self.out / "best_model.npz")
+        _write_json_atomic(
+            self.out / "best.json",
+            {"step": state["steps"], "episodes": state["episodes"], "official_score": score},
+        )
+
+
+def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, SAC, configure):
+    """``--backend mujoco``: rounds of lockstep episodes (``batch_train``)."""
+    from trifinger_hrl.planner.batch_train import train_batched
+
+    state.setdefault("steps", 0)
+    state.setdefault("rounds", 0)
+    env = HighLevelEnv(options.env_config())  # its spaces only: the workers run the episodes
+    model = _sac_model(SAC, configure, options, env, checkpoint, state)
+    # a kill or Ctrl-C keeps the checkpoint of the last complete round
+    train_batched(options, model, state, checkpoint, options.out, _RunLog(options.out))
+    if not (options.out / "best_model.zip").exists():  # no evaluation seeds
+        _save_best(model, options.out)
+    return options.out / "best_model.zip"
 
 
 def train(options: TrainOptions) -> Path:
@@ -134,38 +232,21 @@ def train(options: TrainOptions) -> Path:
                 f"{out} already holds a training run; pass --resume or choose another --out"
             )
         state = {"session": 0, "best_score": None, "episodes": 0, "wall_s": 0.0}
+        state |= {"steps": 0, "rounds": 0}
     out.mkdir(parents=True, exist_ok=True)
     saved = dataclasses.asdict(options)
     _write_json_atomic(options_file, {**saved, "out": str(options.out), "resume": False})
     state["session"] += 1
 
     config = options.env_config()
+    if options.backend == "mujoco":
+        return _train_batched(options, state, checkpoint, SAC, configure)
     makers = [
         _make_env(config, options.seed * 1000 + state["session"] * 100 + i)
         for i in range(options.envs)
     ]
     env = DummyVecEnv(makers) if options.envs == 1 else SubprocVecEnv(makers, "spawn")
-    if options.resume:
-        model = SAC.load(checkpoint.model, env=env, device="cpu")
-        model.load_replay_buffer(checkpoint.buffer)
-    else:
-        model = SAC(
-            "MlpPolicy",
-            env,
-            learning_rate=options.learning_rate,
-            buffer_size=max(10_000, 2 * options.steps),
-            learning_starts=options.learning_starts,
-            batch_size=options.batch_size,
-            gamma=options.gamma,
-            train_freq=1,
-            gradient_steps=options.gradient_steps,
-            ent_coef=f"auto_{options.initial_entropy}",
-            policy_kwargs={"net_arch": [options.hidden, options.hidden]},
-            seed=options.seed,
-            device="cpu",
-        )
-    log_dir = out / "logs" / f"session_{state['session']}"
-    model.set_logger(configure(str(log_dir), ["csv", "tensorboard"]))
+    model = _sac_model(SAC, configure, options, env, checkpoint, state)
     eval_seeds = options.eval_seed_list()
 
     class Progress(BaseCallback):

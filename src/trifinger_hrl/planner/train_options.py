@@ -28,12 +28,25 @@ class TrainOptions:
         metadata={"help": "simulator of the training episodes: pybullet or mujoco"},
     )
     steps: int = field(default=500, metadata={"help": "high-level steps (contact decisions)"})
-    envs: int = field(default=1, metadata={"help": "parallel environment processes"})
+    episodes: int = field(
+        default=0,
+        metadata={"help": "training episodes, in place of --steps (MuJoCo only; 0: use --steps)"},
+    )
+    envs: int = field(
+        default=1,
+        metadata={
+            "help": "PyBullet: parallel environment processes; MuJoCo: episodes run in "
+            "lockstep per round, split over --workers"
+        },
+    )
+    workers: int = field(
+        default=0, metadata={"help": "MuJoCo: worker processes (0: one per core, at most 2)"}
+    )
     resume: bool = field(
         default=False,
         metadata={
             "help": "continue from OUT/checkpoint with the run's options; "
-            "only --steps and --envs may change"
+            "only --steps, --episodes, --envs and --workers may change"
         },
     )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
@@ -55,6 +68,10 @@ class TrainOptions:
         for name in positive:
             if getattr(self, name) < 1:
                 raise TrainingError(f"--{name.replace('_', '-')} must be ≥ 1")
+        if self.episodes < 0 or self.workers < 0:
+            raise TrainingError("--episodes and --workers must be ≥ 0")
+        if self.episodes and self.backend != "mujoco" and not self.resume:  # resume: the run's
+            raise TrainingError("--episodes needs --backend mujoco (batched training)")
         if not self.initial_entropy > 0.0:
             raise TrainingError("--initial-entropy must be > 0")
         if not 0.0 < self.gamma < 1.0:

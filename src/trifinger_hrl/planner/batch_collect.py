@@ -1,0 +1,270 @@
+"""One worker of batched SAC training: planner decisions of N lockstep MuJoCo episodes.
+
+A *round* is one ``BatchLoop`` of official episodes on a ``BatchedMujocoPlatform`` with
+``ClosedFormKinematics``, as ``rollout`` runs them. A decision is due when an
+episode starts, its goal changes or its cube is dropped (``ContactPlannerPolicy``);
+the loop stops after the tick that makes one due, as ``HighLevelEnv`` stops, and the
+due episodes get their actions together. Each decision becomes one transition of
+``HighLevelEnv``'s MDP:
+
+    (o_j, a_j, r_j, o_{j+1}, done),  r_j = Σ_{ticks of j} 0.001·exp(−300‖p_goal − p_cube‖²)
+                                         − drop_penalty · (drops during j)
+
+with ``done`` at the episode's end. Every ``sync_ticks`` ticks (and at the end) the
+worker hands the transitions closed so far to the trainer and waits for the actor it is
+to sample from next, so the actor that acts is never more than ``sync_ticks`` of
+simulated time behind the learner.
+
+Rows ``0 … n_train − 1`` are training episodes (actions sampled from SAC's squashed
+Gaussian, or uniform before learning starts); the rows after them are evaluation
+episodes of the round's frozen deterministic actor, whose transitions are not kept.
+"""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.planner.contact_space import ACTION_DIM
+from trifinger_hrl.planner.env import PlannerEnvConfig, draw_episode
+from trifinger_hrl.planner.learned import ContactPlannerPolicy
+from trifinger_hrl.planner.numpy_actor import NumpyActor
+from trifinger_hrl.planner.observation import OBS_DIM
+from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.runtime.batch import BatchLoop
+from trifinger_hrl.task import Trajectory, paper_reward
+
+#: SB3's clamp of the actor's log standard deviation (``stable_baselines3.sac.policies``)
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+
+
+@dataclass(frozen=True, eq=False)
+class GaussianActor:
+    """SAC's stochastic actor: ``a = tanh(μ(o) + exp(clip(W_σ h_K(o) + b_σ)) ⊙ ε)``,
+    ε ~ N(0, I), as SB3's squashed diagonal Gaussian samples it; ``mean`` gives ``μ``
+    (and ``h_K``) and is the deterministic actor."""
+
+    mean: NumpyActor
+    log_std_weight: np.ndarray  # W_σ, (action_dim, n_K)
+    log_std_bias: np.ndarray  # b_σ, (action_dim,)
+
+    def sample(self, observations: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(k, action_dim) actions in (−1, 1) for (k, observation_dim) observations."""
+        h = self.mean.features(observations)
+        mu = h @ self.mean.mu_weight.T + self.mean.mu_bias
+        log_std = np.clip(h @ self.log_std_weight.T + self.log_std_bias, LOG_STD_MIN, LOG_STD_MAX)
+        return np.tanh(mu + np.exp(log_std) * rng.standard_normal(mu.shape))
+
+
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """Which episode a row runs: the seed of ``draw_episode``'s generator."""
+
+    seed: tuple[int, ...]  # entropy of ``np.random.default_rng``
+
+    def draw(self, config: PlannerEnvConfig) -> tuple[Trajectory, object]:
+        return draw_episode(np.random.default_rng(list(self.seed)), config.dynamics)
+
+
+@dataclass(frozen=True)
+class RoundPlan:
+    """What the trainer asks of a worker for one round."""
+
+    train: tuple[EpisodeDraw, ...]
+    evaluate: tuple[EpisodeDraw, ...]
+    actor: GaussianActor | None  # None: uniform random actions (before learning starts)
+    eval_actor: NumpyActor | None  # the deterministic actor the evaluation rows follow
+    noise_seed: tuple[int, ...]  # entropy of the sampling noise's generator
+
+
+@dataclass
+class Transitions:
+    """Closed transitions, one row each (SB3 replay-buffer fields)."""
+
+    observations: list[np.ndarray] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    next_observations: list[np.ndarray] = field(default_factory=list)
+    dones: list[bool] = field(default_factory=list)
+    tracking: list[float] = field(default_factory=list)  # the paper-reward part of each
+    episodes: list[int] = field(default_factory=list)  # training row of each
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+
+@dataclass(frozen=True)
+class EpisodeSummary:
+    score: float  # official score
+    drops: int
+    paper_reward: float  # Σ tracking reward (training rows; 0 for evaluation rows)
+    episode_return: float  # Σ r_j (training rows; 0 for evaluation rows)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """What a worker hands over at a synchronisation point."""
+
+    transitions: Transitions
+    final: bool  # the round's episodes are over
+    train_episodes: tuple[EpisodeSummary, ...] = ()  # at the end of the round
+    eval_episodes: tuple[EpisodeSummary, ...] = ()
+
+
+class RoundRunner:
+    """Runs one round's episodes, closing a transition at every decision."""
+
+    def __init__(
+        self, config: PlannerEnvConfig, plan: RoundPlan, kinematics: ClosedFormKinematics
+    ) -> None:
+        self.config, self.plan = config, plan
+        draws = [d.draw(config) for d in plan.train + plan.evaluate]
+        trajectories = [trajectory for trajectory, _ in draws]
+        self.n_train, n = len(plan.train), len(draws)
+        self.policy = ContactPlannerPolicy(None, config.skill, n=n, kinematics=kinematics)
+        self.platform = BatchedMujocoPlatform([dynamics for _, dynamics in draws])
+        self.loop = BatchLoop(
+            self.policy,
+            trajectories,
+            self.platform,
+            config.n_steps,
+            safety_config=SIMULATION_SAFETY,
+        )
+        self.actor = plan.actor
+        self.rng = np.random.default_rng(list(plan.noise_seed))
+        self.start_steps = [trajectory.start_steps for trajectory in trajectories]
+        self.goals = [trajectory.goals_world_m for trajectory in trajectories]
+        self.pending_obs = np.zeros((self.n_train, OBS_DIM), np.float32)
+        self.pending_action = np.zeros((self.n_train, ACTION_DIM), np.float32)
+        self.pending_k = np.full(self.n_train, -1)  # tick the pending decision was made
+        self.pending_drops = np.zeros(self.n_train, dtype=int)
+        self.tracking_sum = np.zeros(self.n_train)
+        self.return_sum = np.zeros(self.n_train)
+        self.closed = Transitions()
+
+    def run(self, sync_ticks: int, exchange) -> Segment:
+        """The whole round; ``exchange(segment)`` hands over each segment and returns
+        the actor to sample from next. Returns the final segment (not exchanged)."""
+        loop, policy = self.loop, self.policy
+        self._decide(self.platform.camera_observation(0))
+        while True:
+            next_sync = (loop.k // sync_ticks + 1) * sync_ticks
+            loop.run(stop_k=next_sync, stop_after_tick=lambda: policy.decisions_due.any())
+            if loop.done:
+                return self._final_segment()
+            observations = self._close_due(loop.camera)
+            if loop.k % sync_ticks == 0:
+                self.actor = exchange(Segment(self._take_closed(), final=False))
+            self._choose(observations)
+
+    def _decide(self, camera) -> None:
+        self._choose(self._close_due(camera))
+
+    def _close_due(self, camera) -> dict[int, np.ndarray]:
+        """Observations of the due rows; their pending training transitions are closed."""
+        k = self.loop.k
+        observations = {}
+        for i in np.flatnonzero(self.policy.decisions_due):
+            o = self.policy._observation(
+                k, camera.position_m[i], camera.orientation_xyzw[i], int(i)
+            ).astype(np.float32)
+            observations[int(i)] = o
+            if i < self.n_train and self.pending_k[i] >= 0:
+                self._close(int(i), o, done=False)
+        return observations
+
+    def _choose(self, observations: dict[int, np.ndarray]) -> None:
+        rows = sorted(observations)
+        train = [i for i in rows if i < self.n_train]
+        evaluate = [i for i in rows if i >= self.n_train]
+        if train:
+            o = np.stack([observations[i] for i in train])
+            if self.actor is None:
+                actions = self.rng.uniform(-1.0, 1.0, (len(train), ACTION_DIM))
+            else:
+                actions = self.actor.sample(o, self.rng)
+            for j, i in enumerate(train):
+                self.policy.set_action(actions[j], i)
+                self.pending_obs[i], self.pending_action[i] = o[j], actions[j]
+                self.pending_k[i] = self.loop.k
+                self.pending_drops[i] = self.policy.drops_per_episode[i]
+        for i in evaluate:
+            eval_actor = self.plan.eval_actor
+            action = np.zeros(ACTION_DIM) if eval_actor is None else eval_actor(observations[i])
+            self.policy.set_action(action, i)
+
+    def _close(self, i: int, next_obs: np.ndarray, done: bool) -> None:
+        k0, k = int(self.pending_k[i]), self.loop.k
+        index = np.searchsorted(self.start_steps[i], np.arange(k0, k), side="right") - 1
+        tracking = paper_reward(self.goals[i][index], self.loop.cube_pos_world_m[k0:k, i])
+        drops = int(self.policy.drops_per_episode[i]) - int(self.pending_drops[i])
+        reward = tracking - self.config.drop_penalty * drops
+        c = self.closed
+        c.observations.append(self.pending_obs[i].copy())
+        c.actions.append(self.pending_action[i].copy())
+        c.rewards.append(reward)
+        c.next_observations.append(next_obs)
+        c.dones.append(done)
+        c.tracking.append(tracking)
+        c.episodes.append(i)
+        self.tracking_sum[i] += tracking
+        self.return_sum[i] += reward
+        self.pending_k[i] = -1
+
+    def _take_closed(self) -> Transitions:
+        closed, self.closed = self.closed, Transitions()
+        return closed
+
+    def _final_segment(self) -> Segment:
+        loop = self.loop
+        camera = loop.camera
+        for i in range(self.n_train):
+            if self.pending_k[i] >= 0:
+                o = self.policy._observation(
+                    loop.k, camera.position_m[i], camera.orientation_xyzw[i], i
+                ).astype(np.float32)
+                self._close(i, o, done=True)
+        results = loop.results()
+        summaries = [
+            EpisodeSummary(
+                r.score,
+                r.drops,
+                float(self.tracking_sum[i]) if i < self.n_train else 0.0,
+                float(self.return_sum[i]) if i < self.n_train else 0.0,
+            )
+            for i, r in enumerate(results)
+        ]
+        return Segment(
+            self._take_closed(),
+            final=True,
+            train_episodes=tuple(summaries[: self.n_train]),
+            eval_episodes=tuple(summaries[self.n_train :]),
+        )
+
+
+def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
+    """A worker process: serves rounds until the trainer closes the pipe or says stop.
+
+    Ctrl-C is the trainer's to handle (it keeps the last complete checkpoint), so the
+    worker ignores SIGINT; it exits when the pipe closes (the trainer was killed).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    kinematics = ClosedFormKinematics()
+
+    def exchange(segment: Segment):
+        connection.send(segment)
+        return connection.recv()
+
+    try:
+        while True:
+            plan = connection.recv()
+            if plan is None:
+                return
+            runner = RoundRunner(config, plan, kinematics)
+            connection.send(runner.run(sync_ticks, exchange))
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        return

@@ -1,0 +1,201 @@
+"""``trifinger-hrl train --backend mujoco``: SAC over lockstep batches of MuJoCo episodes.
+
+Training runs in *rounds*. A round is ``--envs`` official episodes run together,
+split over ``--workers`` processes (``batch_collect``: each a ``BatchLoop`` over a
+``BatchedMujocoPlatform``), plus one row per ``--eval-seeds`` seed that follows the
+round's frozen deterministic actor. Every 10 s of simulated time the workers hand over
+the decisions closed so far; this process adds them to SAC's replay buffer, makes
+``--gradient-steps`` updates per new transition (``SAC.train``) and sends the updated
+actor back, so every worker samples from an actor at most one goal period old.
+
+After each round: one ``episodes.csv`` row per training episode, one
+``evaluations.csv`` row with the mean score of the evaluation rows; if that mean is the
+best so far, the actor they followed becomes ``best_model.zip`` / ``best_model.npz``;
+then the checkpoint (``checkpoint/``: model, replay buffer, ``state.json``) is
+replaced atomically. A kill or Ctrl-C loses at most the round in progress, and
+``--resume`` starts the next round from the checkpoint.
+
+Training episode ``e`` of a run with ``--seed s`` draws its trajectory and dynamics from
+``default_rng([s, e])`` (``draw_episode``), evaluation seed ``v`` from
+``default_rng(v)`` as ``HighLevelEnv.reset(seed=v)`` does, so a resumed run sees the
+episodes an uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import io
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from trifinger_hrl.planner.batch_collect import (
+    EpisodeDraw,
+    GaussianActor,
+    RoundPlan,
+    Segment,
+    worker_main,
+)
+from trifinger_hrl.planner.numpy_actor import export_actor
+from trifinger_hrl.planner.train_options import TrainOptions
+
+#: simulated ticks between two hand-overs (one goal period of the official task)
+SYNC_TICKS = 10_000
+
+
+def export_gaussian_actor(model) -> GaussianActor:
+    """The stochastic actor of an SB3 ``SAC`` model, for numpy."""
+    log_std = model.policy.actor.log_std
+    return GaussianActor(
+        export_actor(model),
+        log_std.weight.detach().cpu().numpy().copy(),
+        log_std.bias.detach().cpu().numpy().copy(),
+    )
+
+
+def worker_count(options: TrainOptions) -> int:
+    """``--workers``, or one per core (at most 2 here), never more than ``--envs``."""
+    wanted = options.workers or min(os.cpu_count() or 1, 2)
+    return max(1, min(wanted, options.envs))
+
+
+class _Workers:
+    """The worker processes and their pipes."""
+
+    def __init__(self, count: int, options: TrainOptions) -> None:
+        context = multiprocessing.get_context("spawn")
+        config = options.env_config()
+        self.connections, self.processes = [], []
+        self.snapshot_zip = b""  # the model at the start of the current round (SAC.save)
+        self.snapshot_actor = None  # its deterministic actor
+        for _ in range(count):
+            parent, child = context.Pipe()
+            process = context.Process(
+                target=worker_main, args=(child, config, SYNC_TICKS), daemon=True
+            )
+            process.start()
+            child.close()
+            self.connections.append(parent)
+            self.processes.append(process)
+
+    def close(self) -> None:
+        for connection in self.connections:
+            try:
+                connection.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            connection.close()
+        for process in self.processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.terminate()
+
+
+def _split(items: tuple, parts: int) -> list[tuple]:
+    bounds = np.linspace(0, len(items), parts + 1).round().astype(int)
+    return [items[bounds[w] : bounds[w + 1]] for w in range(parts)]
+
+
+def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Path, log) -> None:
+    """Run rounds until the budget (``--episodes``, else ``--steps`` decisions) is spent.
+
+    ``state`` holds ``episodes``, ``steps`` (decisions), ``rounds``, ``best_score`` and
+    ``wall_s``; ``checkpoint.save(model, state)`` and the ``log`` callbacks (``episode``,
+    ``evaluation``, ``best``) are ``train``'s.
+    """
+    target = options.episodes or None
+
+    def progress() -> int:
+        return state["episodes"] if target else state["steps"]
+
+    bar = tqdm(
+        total=target or options.steps,
+        initial=progress(),
+        unit="episode" if target else "decision",
+    )
+    workers = _Workers(worker_count(options), options)
+    started, wall0 = time.perf_counter(), state["wall_s"]
+    try:
+        while progress() < bar.total:
+            segments = _run_round(options, model, state, workers)
+            state["wall_s"] = wall0 + time.perf_counter() - started
+            train_scores = [e.score for s in segments for e in s.train_episodes]
+            for summary in (e for s in segments for e in s.train_episodes):
+                state["episodes"] += 1
+                log.episode(state, summary)
+            eval_scores = [e.score for s in segments for e in s.eval_episodes]
+            if eval_scores:
+                score = float(np.mean(eval_scores))
+                log.evaluation(state, score)
+                if state["best_score"] is None or score > state["best_score"]:
+                    state["best_score"] = score
+                    log.best(state, score, workers.snapshot_zip, workers.snapshot_actor)
+            state["rounds"] += 1
+            model.logger.record("rollout/official_score", float(np.mean(train_scores)))
+            model.logger.dump(state["steps"])
+            checkpoint.save(model, state)
+            bar.update(progress() - bar.n)
+            bar.set_postfix(round=state["rounds"], mean_score=f"{np.mean(train_scores):.0f}")
+    finally:
+        bar.close()
+        workers.close()
+
+
+def _run_round(options: TrainOptions, model, state: dict, workers: _Workers) -> list[Segment]:
+    """One round: plans out, then segment by segment transitions in, updates, actor out.
+
+    Returns each worker's final segment. The evaluation rows follow the model as it was
+    when the round started, kept in ``workers.snapshot_zip`` / ``snapshot_actor``.
+    """
+    first, n_workers = state["episodes"], len(workers.connections)
+    draws = tuple(EpisodeDraw((options.seed, e)) for e in range(first, first + options.envs))
+    eval_draws = tuple(EpisodeDraw((seed,)) for seed in options.eval_seed_list())
+    workers.snapshot_actor = export_actor(model)
+    snapshot = io.BytesIO()
+    model.save(snapshot)
+    workers.snapshot_zip = snapshot.getvalue()
+    shares = zip(_split(draws, n_workers), _split(eval_draws, n_workers), strict=True)
+    actor = _acting(model, state, options)
+    for w, (connection, (train, evaluate)) in enumerate(
+        zip(workers.connections, shares, strict=True)
+    ):
+        noise_seed = (options.seed, state["rounds"], w)
+        connection.send(RoundPlan(train, evaluate, actor, workers.snapshot_actor, noise_seed))
+    while True:
+        segments: list[Segment] = [c.recv() for c in workers.connections]
+        new = sum(_add(model, segment) for segment in segments)
+        state["steps"] += new
+        model.num_timesteps = state["steps"]
+        if state["steps"] >= options.learning_starts and new:
+            model.train(options.gradient_steps * new, batch_size=options.batch_size)
+        if segments[0].final:
+            return segments
+        actor = _acting(model, state, options)
+        for connection in workers.connections:
+            connection.send(actor)
+
+
+def _acting(model, state: dict, options: TrainOptions) -> GaussianActor | None:
+    """The actor the training rows sample from: none (uniform) before learning starts."""
+    if state["steps"] < options.learning_starts:
+        return None
+    return export_gaussian_actor(model)
+
+
+def _add(model, segment: Segment) -> int:
+    """Put a segment's transitions into the replay buffer; their number."""
+    t = segment.transitions
+    for j in range(len(t)):
+        model.replay_buffer.add(
+            t.observations[j][None],
+            t.next_observations[j][None],
+            t.actions[j][None],
+            np.array([t.rewards[j]]),
+            np.array([t.dones[j]]),
+            [{}],
+        )
+        model.logger.record_mean("reward/tracking", t.tracking[j])
+    return len(t)

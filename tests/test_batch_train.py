@@ -1,0 +1,210 @@
+"""Batched SAC training on MuJoCo: the stochastic actor, the transitions a round closes,
+and ``train --backend mujoco`` end to end (kill, resume, load)."""
+
+import json
+import pickle
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.planner.batch_collect import (
+    EpisodeDraw,
+    GaussianActor,
+    RoundPlan,
+    RoundRunner,
+)
+from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
+from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
+from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.task import paper_reward
+
+BIN = Path(sys.executable).parent
+TINY = [
+    "--backend", "mujoco", "--episode-s", "2", "--eval-seeds", "5", "--learning-starts", "1",
+    "--gradient-steps", "1", "--batch-size", "2", "--no-dr", "--workers", "2",
+]  # fmt: skip
+
+
+def _zero_actor() -> NumpyActor:
+    """An actor whose every action is 0 (the fixed TP contacts)."""
+    hidden = ((np.zeros((4, OBS_DIM), np.float32), np.zeros(4, np.float32)),)
+    return NumpyActor(
+        hidden_layers=hidden,
+        activation="relu",
+        mu_weight=np.zeros((6, 4), np.float32),
+        mu_bias=np.zeros(6, np.float32),
+        action_low=-np.ones(6, np.float32),
+        action_high=np.ones(6, np.float32),
+        observation_low=OBS_LOW,
+        observation_high=OBS_HIGH,
+    )
+
+
+def test_the_gaussian_actor_is_sb3s_distribution():
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import SAC
+
+    model = SAC("MlpPolicy", HighLevelEnv(), policy_kwargs={"net_arch": [16, 16]}, seed=3)
+    with torch.no_grad():  # a log std that varies with the observation
+        model.policy.actor.log_std.weight.normal_(0.0, 0.5)
+    from trifinger_hrl.planner.batch_train import export_gaussian_actor
+
+    actor = export_gaussian_actor(model)
+    rng = np.random.default_rng(0)
+    observations = rng.uniform(OBS_LOW, OBS_HIGH, (5, OBS_DIM)).astype(np.float32)
+    with torch.no_grad():
+        mean, log_std, _ = model.policy.actor.get_action_dist_params(torch.as_tensor(observations))
+    mean_sb3, log_std_sb3 = mean.numpy(), log_std.numpy()
+    h = actor.mean.features(observations)
+    assert np.allclose(h @ actor.mean.mu_weight.T + actor.mean.mu_bias, mean_sb3, atol=1e-5)
+    log_std = np.clip(h @ actor.log_std_weight.T + actor.log_std_bias, -20, 2)
+    assert np.allclose(log_std, log_std_sb3, atol=1e-5)
+    # the samples: tanh of that Gaussian, from the generator given
+    a = actor.sample(observations, np.random.default_rng(1))
+    eps = np.random.default_rng(1).standard_normal(a.shape)
+    assert np.allclose(a, np.tanh(mean_sb3 + np.exp(log_std) * eps), atol=1e-5)
+    assert np.all(np.abs(a) < 1.0)
+    # with the spread at its floor it is the deterministic actor
+    floor = GaussianActor(actor.mean, np.zeros_like(actor.log_std_weight), np.full(6, -30.0))
+    assert np.allclose(floor.sample(observations, rng), actor.mean(observations), atol=1e-6)
+    assert np.allclose(actor.mean(observations), export_actor(model)(observations))
+
+
+def _round(n_steps: int, train, evaluate=(), actor=None) -> tuple[RoundRunner, list]:
+    config = PlannerEnvConfig(n_steps=n_steps, backend="mujoco")
+    plan = RoundPlan(train, evaluate, actor, _zero_actor(), noise_seed=(0,))
+    runner = RoundRunner(config, plan, ClosedFormKinematics())
+    exchanged = []
+
+    def exchange(segment):
+        exchanged.append((runner.loop.k, segment))
+        return actor
+
+    final = runner.run(10_000, exchange)
+    return runner, [*exchanged, (runner.loop.k, final)]
+
+
+@pytest.mark.slow
+def test_a_rounds_transitions_tile_each_episode():
+    draws = (EpisodeDraw((0, 2)), EpisodeDraw((0, 3)))
+    runner, segments = _round(31_000, draws, evaluate=(EpisodeDraw((5,)),))
+    assert [k for k, _ in segments] == [10_000, 20_000, 30_000, 31_000]
+    final = segments[-1][1]
+    assert final.final and not any(s.final for _, s in segments[:-1])
+    results = runner.loop.results()
+    for i in range(2):
+        rows = [
+            (s.transitions, j)
+            for _, s in segments
+            for j in range(len(s.transitions))
+            if s.transitions.episodes[j] == i
+        ]
+        # one transition per decision: the start, the goal change at 30 s, each drop
+        assert len(rows) == 2 + results[i].drops
+        dones = [t.dones[j] for t, j in rows]
+        assert dones == [False] * (len(rows) - 1) + [True]
+        for (t0, j0), (t1, j1) in zip(rows, rows[1:], strict=False):
+            assert np.array_equal(t0.next_observations[j0], t1.observations[j1])
+        trace = results[i].trace
+        whole = paper_reward(trace.goal_world_m, trace.cube_pos_world_m)
+        assert np.isclose(sum(t.tracking[j] for t, j in rows), whole, rtol=1e-12)
+        returns = sum(t.rewards[j] for t, j in rows)
+        assert np.isclose(returns, whole - results[i].drops, rtol=1e-12)
+        summary = final.train_episodes[i]
+        assert summary.score == results[i].score and np.isclose(summary.episode_return, returns)
+    assert len(final.eval_episodes) == 1 and final.eval_episodes[0].score == results[2].score
+    assert all(e < 2 for _, s in segments for e in s.transitions.episodes)  # none of row 2
+
+
+@pytest.mark.slow
+def test_a_rounds_transition_is_the_planner_envs_step():
+    """The same episode and action: the batch closes the transition ``HighLevelEnv.step``
+    returns (the batch's closed-form kinematics against pinocchio: to rounding)."""
+    n_steps = 3000
+    deterministic = GaussianActor(_zero_actor(), np.zeros((6, 4)), np.full(6, -30.0))
+    _, segments = _round(n_steps, (EpisodeDraw((7,)),), actor=deterministic)
+    transitions = segments[-1][1].transitions
+    assert len(transitions) == 1 and transitions.dones == [True]  # no drop in these 3 s
+    env = HighLevelEnv(PlannerEnvConfig(n_steps=n_steps, backend="mujoco"))
+    observation, _ = env.reset(seed=7)
+    assert np.array_equal(observation, transitions.observations[0])
+    next_observation, reward, done, _, _ = env.step(transitions.actions[0])
+    assert done and np.isclose(reward, transitions.rewards[0], rtol=1e-6)
+    assert np.allclose(next_observation, transitions.next_observations[0], atol=1e-5)
+
+
+def _train(out, *args, wait=True):
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), *TINY, *args]
+    if not wait:
+        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(command, capture_output=True, text=True, timeout=600)
+
+
+def _state(out: Path) -> dict:
+    path = out / "checkpoint" / "state.json"
+    return json.loads(path.read_text()) if path.is_file() else {"rounds": 0}
+
+
+def _buffer_size(out: Path) -> int:
+    with (out / "checkpoint" / "replay_buffer.pkl").open("rb") as handle:
+        return pickle.load(handle).size()
+
+
+@pytest.mark.slow
+def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory):
+    out = tmp_path / "run"
+    proc = _train(out, "--envs", "3", "--episodes", "30", wait=False)
+    deadline = time.monotonic() + 300
+    while _state(out)["rounds"] < 1:
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline, "training made no progress"
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed = _state(out)
+    assert killed["episodes"] == 3 * killed["rounds"] and killed["steps"] >= killed["episodes"]
+    assert _buffer_size(out) == killed["steps"]  # each round whole, nothing of it lost
+
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), "--resume"]
+    stop = str(3 * killed["rounds"] + 3)  # one more round, and a --gamma that is ignored
+    resumed = subprocess.run(
+        [*command, "--episodes", stop, "--envs", "3", "--gamma", "0.5", "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    state = _state(out)
+    assert state["rounds"] == killed["rounds"] + 1 and state["session"] == 2
+    assert state["episodes"] == int(stop) and _buffer_size(out) == state["steps"]
+    assert json.loads((out / "options.json").read_text())["gamma"] == 0.9
+    episodes = (out / "episodes.csv").read_text().splitlines()
+    assert episodes[0] == "step,episode,paper_reward,reward,official_score,wall_s,drops"
+    assert [int(row.split(",")[1]) for row in episodes[1:]] == list(range(1, int(stop) + 1))
+    evaluations = (out / "evaluations.csv").read_text().splitlines()
+    assert len(evaluations) == 1 + state["rounds"]
+    best = json.loads((out / "best.json").read_text())
+    scores = [float(row.split(",")[1]) for row in evaluations[1:]]
+    assert np.isclose(best["official_score"], max(scores), atol=0.1)
+
+    policy = load_policy(f"sac:{out / 'best_model.zip'}")
+    actor = load_policy(f"sac:{out / 'best_model.npz'}").planner
+    observation = np.zeros(OBS_DIM, np.float32)
+    assert np.max(np.abs(actor(observation) - policy.planner(observation))) < 1e-5
+
+
+def test_batched_training_rejects_bad_input(tmp_path):
+    proc = _train(tmp_path / "x", "--episodes", "-1")
+    assert proc.returncode == 2 and "--episodes and --workers must be ≥ 0" in proc.stderr
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(tmp_path / "y")]
+    proc = subprocess.run([*command, "--episodes", "4"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "--episodes needs --backend mujoco" in proc.stderr
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
