@@ -194,6 +194,7 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     best = json.loads((out / "best.json").read_text())
     scores = [float(row.split(",")[1]) for row in evaluations[1:]]
     assert np.isclose(best["official_score"], max(scores), atol=0.1)
+    assert (out / "training_curve.png").is_file()
 
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
     actor = load_policy(f"sac:{out / 'best_model.npz'}").planner

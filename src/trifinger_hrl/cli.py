@@ -408,6 +408,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     options = TrainOptions(**{name: getattr(args, name) for name in names})
     best = train(options)
     print(f"best model: {best}")
+    if (options.out / "episodes.csv").is_file():
+        from trifinger_hrl.evaluation.training_curve import plot_training_run
+
+        print(f"training curve: {plot_training_run(options.out)}")
     return 0
 
 

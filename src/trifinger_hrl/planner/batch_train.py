@@ -123,16 +123,17 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
             segments = _run_round(options, model, state, workers)
             state["wall_s"] = wall0 + time.perf_counter() - started
             train_scores = [e.score for s in segments for e in s.train_episodes]
+            trained_on = state["episodes"]  # episodes behind the model the evaluation followed
             for summary in (e for s in segments for e in s.train_episodes):
                 state["episodes"] += 1
                 log.episode(state, summary)
             eval_scores = [e.score for s in segments for e in s.eval_episodes]
             if eval_scores:
                 score = float(np.mean(eval_scores))
-                log.evaluation(state, score)
+                log.evaluation(state, score, trained_on)
                 if state["best_score"] is None or score > state["best_score"]:
                     state["best_score"] = score
-                    log.best(state, score, workers.snapshot_zip, workers.snapshot_actor)
+                    log.best(score, trained_on, workers.snapshot_zip, workers.snapshot_actor)
             state["rounds"] += 1
             model.logger.record("rollout/official_score", float(np.mean(train_scores)))
             model.logger.dump(state["steps"])

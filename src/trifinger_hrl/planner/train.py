@@ -168,25 +168,25 @@ class _RunLog:
             },
         )
 
-    def evaluation(self, state: dict, score: float) -> None:
+    def evaluation(self, state: dict, score: float, trained_on: int) -> None:
+        """A round's evaluation, of the model trained on ``trained_on`` episodes."""
         _append_csv(
             self.out / "evaluations.csv",
             {
                 "step": state["steps"],
                 "official_score": round(score, 1),
                 "wall_s": round(state["wall_s"], 1),
-                "episodes": state["episodes"],
+                "episodes": trained_on,
             },
         )
 
-    def best(self, state: dict, score: float, model_zip: bytes, actor) -> None:
-        """The model the evaluation followed (saved as bytes) and its numpy actor."""
+    def best(self, score: float, trained_on: int, model_zip: bytes, actor) -> None:
+        """The model the evaluation followed (``SAC.save``'s bytes) and its numpy actor."""
         with atomic_path(self.out / "best_model.zip", suffix=".zip") as tmp:
             Path(tmp).write_bytes(model_zip)
         actor.save(self.out / "best_model.npz")
         _write_json_atomic(
-            self.out / "best.json",
-            {"step": state["steps"], "episodes": state["episodes"], "official_score": score},
+            self.out / "best.json", {"episodes": trained_on, "official_score": score}
         )
 
 
