@@ -158,6 +158,29 @@ def _buffer_size(out: Path) -> int:
         return pickle.load(handle).size()
 
 
+def _children(pid: int) -> list[int]:
+    """Ids of the worker processes whose parent is ``pid`` (Linux ``/proc``; not
+    multiprocessing's resource tracker)."""
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            command = (stat.parent / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and b"spawn_main" in command:
+            children.append(int(stat.parent.name))
+    return children
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 @pytest.mark.slow
 def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory):
     out = tmp_path / "run"
@@ -167,9 +190,15 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
         assert proc.poll() is None, proc.communicate()[1]
         assert time.monotonic() < deadline, "training made no progress"
         time.sleep(0.2)
+    workers = _children(proc.pid)
+    assert len(workers) == 2
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     killed = _state(out)
+    deadline = time.monotonic() + 60  # the orphaned workers exit at their next stop
+    while any(_alive(pid) for pid in workers):
+        assert time.monotonic() < deadline, "the workers outlived the trainer"
+        time.sleep(0.2)
     assert killed["episodes"] == 3 * killed["rounds"] and killed["steps"] >= killed["episodes"]
     assert _buffer_size(out) == killed["steps"]  # each round whole, nothing of it lost
 

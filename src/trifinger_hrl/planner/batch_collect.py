@@ -22,6 +22,7 @@ episodes of the round's frozen deterministic actor, whose transitions are not ke
 
 from __future__ import annotations
 
+import os
 import signal
 from dataclasses import dataclass, field
 
@@ -146,14 +147,17 @@ class RoundRunner:
         self.return_sum = np.zeros(self.n_train)
         self.closed = Transitions()
 
-    def run(self, sync_ticks: int, exchange) -> Segment:
+    def run(self, sync_ticks: int, exchange, on_stop=None) -> Segment:
         """The whole round; ``exchange(segment)`` hands over each segment and returns
-        the actor to sample from next. Returns the final segment (not exchanged)."""
+        the actor to sample from next; ``on_stop()`` is called whenever the loop stops (at
+        decisions and hand-overs). Returns the final segment (not exchanged)."""
         loop, policy = self.loop, self.policy
         self._decide(self.platform.camera_observation(0))
         while True:
             next_sync = (loop.k // sync_ticks + 1) * sync_ticks
             loop.run(stop_k=next_sync, stop_after_tick=lambda: policy.decisions_due.any())
+            if on_stop is not None:
+                on_stop()
             if loop.done:
                 return self._final_segment()
             observations = self._close_due(loop.camera)
@@ -250,10 +254,16 @@ def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
     """A worker process: serves rounds until the trainer closes the pipe or says stop.
 
     Ctrl-C is the trainer's to handle (it keeps the last complete checkpoint), so the
-    worker ignores SIGINT; it exits when the pipe closes (the trainer was killed).
+    worker ignores SIGINT. It exits when the pipe closes, and at its next stop once
+    the trainer is gone (killed: its parent process changes).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     kinematics = ClosedFormKinematics()
+    trainer = os.getppid()
+
+    def exit_if_orphaned() -> None:
+        if os.getppid() != trainer:
+            raise SystemExit(0)
 
     def exchange(segment: Segment):
         connection.send(segment)
@@ -265,6 +275,6 @@ def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
             if plan is None:
                 return
             runner = RoundRunner(config, plan, kinematics)
-            connection.send(runner.run(sync_ticks, exchange))
+            connection.send(runner.run(sync_ticks, exchange, exit_if_orphaned))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return
