@@ -39,9 +39,12 @@ train: venv
 	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --seed 1; \
 	wait
 
-# The shipped sac-mujoco planner: TP+CP+DR on the MuJoCo backend (18 min here).
+# TP+CP+DR on the MuJoCo backend, 1 000 episodes in batched rounds of 100 (docs/batch.md;
+# the shipped sac-mujoco came from 32 one-at-a-time episodes, docs/mujoco.md).
 train-mujoco: venv
-	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr_mujoco --backend mujoco --dr --seed 1
+	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr_mujoco --backend mujoco --dr --seed 1 \
+		--envs 100 --episodes 1000 --gradient-steps 2 \
+		--eval-seeds 1000,1001,1002,1003,1004,1005,1006,1007
 
 ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
