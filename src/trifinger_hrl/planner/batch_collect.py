@@ -152,7 +152,7 @@ class RoundRunner:
         the actor to sample from next; ``on_stop()`` is called whenever the loop stops (at
         decisions and hand-overs). Returns the final segment (not exchanged)."""
         loop, policy = self.loop, self.policy
-        self._decide(self.platform.camera_observation(0))
+        self._choose(self._close_due(self.platform.camera_observation(0)))
         while True:
             next_sync = (loop.k // sync_ticks + 1) * sync_ticks
             loop.run(stop_k=next_sync, stop_after_tick=lambda: policy.decisions_due.any())
@@ -165,21 +165,21 @@ class RoundRunner:
                 self.actor = exchange(Segment(self._take_closed(), final=False))
             self._choose(observations)
 
-    def _decide(self, camera) -> None:
-        self._choose(self._close_due(camera))
-
     def _close_due(self, camera) -> dict[int, np.ndarray]:
         """Observations of the due rows; their pending training transitions are closed."""
-        k = self.loop.k
         observations = {}
-        for i in np.flatnonzero(self.policy.decisions_due):
-            o = self.policy._observation(
-                k, camera.position_m[i], camera.orientation_xyzw[i], int(i)
-            ).astype(np.float32)
-            observations[int(i)] = o
+        for i in map(int, np.flatnonzero(self.policy.decisions_due)):
+            observations[i] = o = self._observe(i, camera)
             if i < self.n_train and self.pending_k[i] >= 0:
-                self._close(int(i), o, done=False)
+                self._close(i, o, done=False)
         return observations
+
+    def _observe(self, i: int, camera) -> np.ndarray:
+        """Row ``i``'s planner observation now, from the camera frames the policy saw."""
+        o = self.policy.observation_of(
+            self.loop.k, camera.position_m[i], camera.orientation_xyzw[i], i
+        )
+        return o.astype(np.float32)
 
     def _choose(self, observations: dict[int, np.ndarray]) -> None:
         rows = sorted(observations)
@@ -224,15 +224,10 @@ class RoundRunner:
         return closed
 
     def _final_segment(self) -> Segment:
-        loop = self.loop
-        camera = loop.camera
         for i in range(self.n_train):
             if self.pending_k[i] >= 0:
-                o = self.policy._observation(
-                    loop.k, camera.position_m[i], camera.orientation_xyzw[i], i
-                ).astype(np.float32)
-                self._close(i, o, done=True)
-        results = loop.results()
+                self._close(i, self._observe(i, self.loop.camera), done=True)
+        results = self.loop.results()
         summaries = [
             EpisodeSummary(
                 r.score,

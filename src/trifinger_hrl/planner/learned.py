@@ -136,9 +136,10 @@ class ContactPlannerPolicy(Policy):
 
     def observation(self, t: int, camera_observation, episode: int = 0) -> np.ndarray:
         pose = camera_observation.filtered_object_pose
-        return self._observation(t, pose.position, pose.orientation, episode)
+        return self.observation_of(t, pose.position, pose.orientation, episode)
 
-    def _observation(self, t: int, cube_pos, cube_quat, episode: int) -> np.ndarray:
+    def observation_of(self, t: int, cube_pos, cube_quat, episode: int) -> np.ndarray:
+        """The planner observation of ``episode`` at step ``t`` from a cube pose."""
         held = bool(self.held[episode])
         return planner_observation(t, cube_pos, cube_quat, self.trajectories[episode], held)
 
@@ -162,7 +163,7 @@ class ContactPlannerPolicy(Policy):
         """Commands of all episodes for the next tick; a planner decides where one is due."""
         if self.planner is not None and self.decisions_due.any():
             for i in np.flatnonzero(self.decisions_due):
-                observation = self._observation(
+                observation = self.observation_of(
                     t, camera.position_m[i], camera.orientation_xyzw[i], i
                 )
                 self.set_action(self.planner(observation), i)
