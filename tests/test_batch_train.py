@@ -203,9 +203,10 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     assert _buffer_size(out) == killed["steps"]  # each round whole, nothing of it lost
 
     command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), "--resume"]
-    stop = str(3 * killed["rounds"] + 3)  # one more round, and a --gamma that is ignored
+    # one more round of the run's 3 episodes (--envs kept); --workers changes, --gamma not
+    stop = str(3 * killed["rounds"] + 3)
     resumed = subprocess.run(
-        [*command, "--episodes", stop, "--envs", "3", "--gamma", "0.5", "--workers", "1"],
+        [*command, "--episodes", stop, "--gamma", "0.5", "--workers", "1"],
         capture_output=True,
         text=True,
         timeout=600,
@@ -214,7 +215,8 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     state = _state(out)
     assert state["rounds"] == killed["rounds"] + 1 and state["session"] == 2
     assert state["episodes"] == int(stop) and _buffer_size(out) == state["steps"]
-    assert json.loads((out / "options.json").read_text())["gamma"] == 0.9
+    saved = json.loads((out / "options.json").read_text())
+    assert (saved["gamma"], saved["envs"], saved["workers"]) == (0.9, 3, 1)
     episodes = (out / "episodes.csv").read_text().splitlines()
     assert episodes[0] == "step,episode,paper_reward,reward,official_score,wall_s,drops"
     assert [int(row.split(",")[1]) for row in episodes[1:]] == list(range(1, int(stop) + 1))

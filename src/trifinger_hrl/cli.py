@@ -405,8 +405,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from trifinger_hrl.planner.train import train
 
     names = [f.name for f in dataclasses.fields(TrainOptions)]
-    options = TrainOptions(**{name: getattr(args, name) for name in names})
-    best = train(options)
+    given = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    options = TrainOptions(**given)  # flags left out take the dataclass defaults
+    best = train(options, given_flags=frozenset(given))
     print(f"best model: {best}")
     if (options.out / "episodes.csv").is_file():
         from trifinger_hrl.evaluation.training_curve import plot_training_run
@@ -433,7 +434,8 @@ def cmd_export_actor(args: argparse.Namespace) -> int:
 
 
 def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> None:
-    """One flag per dataclass field: ``--name`` (``--x/--no-x`` for booleans)."""
+    """One flag per dataclass field: ``--name`` (``--x/--no-x`` for booleans). A flag left
+    out parses as None, so that a command can tell it from one given as the default."""
     import dataclasses
 
     for f in dataclasses.fields(options_class):
@@ -443,13 +445,13 @@ def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> No
             parser.add_argument(
                 flag,
                 dest=f.name,
-                default=f.default,
+                default=None,
                 action=argparse.BooleanOptionalAction,
                 help=help_text,
             )
         else:
             parser.add_argument(
-                flag, dest=f.name, type=type(f.default), default=f.default, help=help_text
+                flag, dest=f.name, type=type(f.default), default=None, help=help_text
             )
 
 

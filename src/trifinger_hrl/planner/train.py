@@ -96,24 +96,20 @@ class _Checkpoint:
         _write_json_atomic(self.state, state)
 
 
-def _resumed_options(options_file: Path, given: TrainOptions) -> TrainOptions:
-    """The run's saved options; only ``--steps``, ``--episodes``, ``--envs`` and ``--workers``
-    come from the new command."""
+def _resumed_options(
+    options_file: Path, given: TrainOptions, given_flags: frozenset[str]
+) -> TrainOptions:
+    """The run's saved options. The budget (``--steps``, ``--episodes``) comes from the new
+    command; ``--envs`` and ``--workers`` too where it gives them (``given_flags``)."""
     try:
         saved = json.loads(options_file.read_text())
         saved["out"] = Path(saved["out"])
         run = TrainOptions(**saved)
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise TrainingError(f"--resume: cannot read {options_file}: {err}") from None
-    return dataclasses.replace(
-        run,
-        out=given.out,
-        steps=given.steps,
-        episodes=given.episodes,
-        envs=given.envs,
-        workers=given.workers,
-        resume=True,
-    )
+    changed = {"steps": given.steps, "episodes": given.episodes}
+    changed |= {name: getattr(given, name) for name in ("envs", "workers") if name in given_flags}
+    return dataclasses.replace(run, out=given.out, resume=True, **changed)
 
 
 def _buffer_size(options: TrainOptions) -> int:
@@ -205,8 +201,10 @@ def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, 
     return options.out / "best_model.zip"
 
 
-def train(options: TrainOptions) -> Path:
-    """Train (or resume) and return the path of the best model."""
+def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> Path:
+    """Train (or resume) and return the path of the best model. ``given_flags``: the
+    options the command line set (a resumed run keeps its ``--envs`` and ``--workers``
+    unless given)."""
     import torch
 
     from trifinger_hrl.quiet import silenced_stderr
@@ -225,7 +223,7 @@ def train(options: TrainOptions) -> Path:
         if not checkpoint.exists():
             raise TrainingError(f"--resume: no complete checkpoint in {checkpoint.dir}")
         state = json.loads(checkpoint.state.read_text())
-        options = _resumed_options(options_file, options)
+        options = _resumed_options(options_file, options, given_flags)
     else:
         if checkpoint.exists():
             raise TrainingError(

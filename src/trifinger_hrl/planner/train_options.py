@@ -45,8 +45,8 @@ class TrainOptions:
     resume: bool = field(
         default=False,
         metadata={
-            "help": "continue from OUT/checkpoint with the run's options; "
-            "only --steps, --episodes, --envs and --workers may change"
+            "help": "continue from OUT/checkpoint with the run's options; only --steps, "
+            "--episodes (both from this command), --envs and --workers (where given) change"
         },
     )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
