@@ -78,7 +78,7 @@ class RoundPlan:
     train: tuple[EpisodeDraw, ...]
     evaluate: tuple[EpisodeDraw, ...]
     actor: GaussianActor | None  # None: uniform random actions (before learning starts)
-    eval_actor: NumpyActor | None  # the deterministic actor the evaluation rows follow
+    eval_actor: NumpyActor  # the deterministic actor the evaluation rows follow
     noise_seed: tuple[int, ...]  # entropy of the sampling noise's generator
 
 
@@ -197,9 +197,7 @@ class RoundRunner:
                 self.pending_k[i] = self.loop.k
                 self.pending_drops[i] = self.policy.drops_per_episode[i]
         for i in evaluate:
-            eval_actor = self.plan.eval_actor
-            action = np.zeros(ACTION_DIM) if eval_actor is None else eval_actor(observations[i])
-            self.policy.set_action(action, i)
+            self.policy.set_action(self.plan.eval_actor(observations[i]), i)
 
     def _close(self, i: int, next_obs: np.ndarray, done: bool) -> None:
         k0, k = int(self.pending_k[i]), self.loop.k

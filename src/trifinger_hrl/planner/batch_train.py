@@ -27,6 +27,7 @@ import io
 import multiprocessing
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ from trifinger_hrl.planner.batch_collect import (
     Segment,
     worker_main,
 )
-from trifinger_hrl.planner.numpy_actor import export_actor
+from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
 from trifinger_hrl.planner.train_options import TrainOptions
 
 #: simulated ticks between two hand-overs (one goal period of the official task)
@@ -69,8 +70,6 @@ class _Workers:
         context = multiprocessing.get_context("spawn")
         config = options.env_config()
         self.connections, self.processes = [], []
-        self.snapshot_zip = b""  # the model at the start of the current round (SAC.save)
-        self.snapshot_actor = None  # its deterministic actor
         for _ in range(count):
             parent, child = context.Pipe()
             process = context.Process(
@@ -120,7 +119,7 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
     started, wall0 = time.perf_counter(), state["wall_s"]
     try:
         while progress() < bar.total:
-            segments = _run_round(options, model, state, workers)
+            segments, snapshot = _run_round(options, model, state, workers)
             state["wall_s"] = wall0 + time.perf_counter() - started
             train_scores = [e.score for s in segments for e in s.train_episodes]
             trained_on = state["episodes"]  # episodes behind the model the evaluation followed
@@ -133,7 +132,7 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
                 log.evaluation(state, score, trained_on)
                 if state["best_score"] is None or score > state["best_score"]:
                     state["best_score"] = score
-                    log.best(score, trained_on, workers.snapshot_zip, workers.snapshot_actor)
+                    log.best(score, trained_on, snapshot.model_zip, snapshot.actor)
             state["rounds"] += 1
             model.logger.record("rollout/official_score", float(np.mean(train_scores)))
             model.logger.dump(state["steps"])
@@ -145,26 +144,34 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
         workers.close()
 
 
-def _run_round(options: TrainOptions, model, state: dict, workers: _Workers) -> list[Segment]:
+@dataclass(frozen=True)
+class _Snapshot:
+    """The model as it was when a round started: what its evaluation rows followed."""
+
+    model_zip: bytes  # ``SAC.save``'s bytes
+    actor: NumpyActor  # its deterministic actor
+
+
+def _run_round(
+    options: TrainOptions, model, state: dict, workers: _Workers
+) -> tuple[list[Segment], _Snapshot]:
     """One round: plans out, then segment by segment transitions in, updates, actor out.
 
-    Returns each worker's final segment. The evaluation rows follow the model as it was
-    when the round started, kept in ``workers.snapshot_zip`` / ``snapshot_actor``.
+    Returns each worker's final segment and the snapshot the evaluation rows followed.
     """
     first, n_workers = state["episodes"], len(workers.connections)
     draws = tuple(EpisodeDraw((options.seed, e)) for e in range(first, first + options.envs))
     eval_draws = tuple(EpisodeDraw((seed,)) for seed in options.eval_seed_list())
-    workers.snapshot_actor = export_actor(model)
-    snapshot = io.BytesIO()
-    model.save(snapshot)
-    workers.snapshot_zip = snapshot.getvalue()
+    saved = io.BytesIO()
+    model.save(saved)
+    snapshot = _Snapshot(saved.getvalue(), export_actor(model))
     shares = zip(_split(draws, n_workers), _split(eval_draws, n_workers), strict=True)
     actor = _acting(model, state, options)
     for w, (connection, (train, evaluate)) in enumerate(
         zip(workers.connections, shares, strict=True)
     ):
         noise_seed = (options.seed, state["rounds"], w)
-        connection.send(RoundPlan(train, evaluate, actor, workers.snapshot_actor, noise_seed))
+        connection.send(RoundPlan(train, evaluate, actor, snapshot.actor, noise_seed))
     while True:
         segments: list[Segment] = [c.recv() for c in workers.connections]
         new = sum(_add(model, segment) for segment in segments)
@@ -173,7 +180,7 @@ def _run_round(options: TrainOptions, model, state: dict, workers: _Workers) -> 
         if state["steps"] >= options.learning_starts and new:
             model.train(options.gradient_steps * new, batch_size=options.batch_size)
         if segments[0].final:
-            return segments
+            return segments, snapshot
         actor = _acting(model, state, options)
         for connection in workers.connections:
             connection.send(actor)

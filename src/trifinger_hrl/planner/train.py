@@ -236,9 +236,9 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
     _write_json_atomic(options_file, {**saved, "out": str(options.out), "resume": False})
     state["session"] += 1
 
-    config = options.env_config()
     if options.backend == "mujoco":
         return _train_batched(options, state, checkpoint, SAC, configure)
+    config = options.env_config()
     makers = [
         _make_env(config, options.seed * 1000 + state["session"] * 100 + i)
         for i in range(options.envs)
