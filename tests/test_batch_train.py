@@ -78,6 +78,34 @@ def test_the_gaussian_actor_is_sb3s_distribution():
     assert np.allclose(actor.mean(observations), export_actor(model)(observations))
 
 
+def test_a_tp_start_proposes_tps_contacts_and_still_learns():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import SAC
+
+    from trifinger_hrl.planner.batch_train import export_gaussian_actor
+    from trifinger_hrl.planner.train import start_at_tp
+
+    env = HighLevelEnv()
+    model = SAC("MlpPolicy", env, policy_kwargs={"net_arch": [16, 16]}, seed=3, batch_size=4)
+    observations = np.random.default_rng(0).uniform(OBS_LOW, OBS_HIGH, (64, OBS_DIM))
+    observations = observations.astype(np.float32)
+    assert np.abs(export_actor(model)(observations)).max() > 0.05  # SB3's random start
+    start_at_tp(model, 0.3)
+    assert np.array_equal(export_actor(model)(observations), np.zeros((64, 6), np.float32))
+    gaussian = export_gaussian_actor(model)
+    samples = gaussian.sample(np.repeat(observations, 100, axis=0), np.random.default_rng(1))
+    assert np.std(np.arctanh(samples)) == pytest.approx(0.3, rel=0.02)
+    # the zeroed heads get gradients: one update moves the deterministic actor off 0
+    for o in observations[:8]:
+        a = np.random.default_rng(2).uniform(-1, 1, (1, 6)).astype(np.float32)
+        model.replay_buffer.add(o[None], o[None], a, np.array([1.0]), np.array([0.0]), [{}])
+    from stable_baselines3.common.logger import configure
+
+    model.set_logger(configure(None, []))
+    model.train(gradient_steps=1, batch_size=4)
+    assert np.abs(export_actor(model)(observations)).max() > 0.0
+
+
 def _round(n_steps: int, train, evaluate=(), actor=None) -> tuple[RoundRunner, list]:
     config = PlannerEnvConfig(n_steps=n_steps, backend="mujoco")
     plan = RoundPlan(train, evaluate, actor, _zero_actor(), noise_seed=(0,))

@@ -187,8 +187,9 @@ def _run_round(
 
 
 def _acting(model, state: dict, options: TrainOptions) -> GaussianActor | None:
-    """The actor the training rows sample from: none (uniform) before learning starts."""
-    if state["steps"] < options.learning_starts:
+    """The actor the training rows sample from. Before learning starts: none (uniform
+    actions), or with ``--tp-start`` the untrained actor, which explores around TP."""
+    if state["steps"] < options.learning_starts and not options.tp_start:
         return None
     return export_gaussian_actor(model)
 

@@ -139,9 +139,30 @@ def _sac_model(SAC, configure, options: TrainOptions, env, checkpoint: _Checkpoi
             seed=options.seed,
             device="cpu",
         )
+        if options.tp_start:
+            start_at_tp(model, options.tp_start_std)
     log_dir = options.out / "logs" / f"session_{state['session']}"
     model.set_logger(configure(str(log_dir), ["csv", "tensorboard"]))
     return model
+
+
+def start_at_tp(model, std: float) -> None:
+    """Make a new SAC's actor TP plus exploration: ``μ(o) = 0`` (action 0 is TP's face
+    centres) and ``σ(o) = std`` for every observation, by zeroing the mean head and the
+    log-std head's weights and setting its bias to ``ln std``.
+
+    The heads still learn: their gradients ``∂L/∂W = δ h_Kᵀ`` do not vanish at W = 0.
+    A random start instead proposes contacts far from TP's, which drop the cube
+    (docs/batch.md, "Batched training").
+    """
+    import torch
+
+    actor = model.policy.actor
+    with torch.no_grad():
+        actor.mu.weight.zero_()
+        actor.mu.bias.zero_()
+        actor.log_std.weight.zero_()
+        actor.log_std.bias.fill_(float(np.log(std)))
 
 
 class _RunLog:

@@ -62,6 +62,17 @@ class TrainOptions:
     initial_entropy: float = field(
         default=0.1, metadata={"help": "initial SAC entropy coefficient (then tuned)"}
     )
+    tp_start: bool = field(
+        default=True,
+        metadata={
+            "help": "the untrained actor proposes TP's contacts (its mean head starts at 0) "
+            "and explores around them with --tp-start-std; off: SB3's random start"
+        },
+    )
+    tp_start_std: float = field(
+        default=0.3,
+        metadata={"help": "with --tp-start: the untrained actor's std before the tanh"},
+    )
 
     def __post_init__(self) -> None:
         positive = ("steps", "envs", "eval_every", "gradient_steps", "batch_size", "hidden")
@@ -74,6 +85,8 @@ class TrainOptions:
             raise TrainingError("--episodes needs --backend mujoco (batched training)")
         if not self.initial_entropy > 0.0:
             raise TrainingError("--initial-entropy must be > 0")
+        if not 0.0 < self.tp_start_std <= 1.0:
+            raise TrainingError("--tp-start-std must be in (0, 1]")
         if not 0.0 < self.gamma < 1.0:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
