@@ -497,7 +497,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--dynamics",
         choices=("nominal", "perturbed"),
         default="nominal",
-        help="perturbed: cube mass ×0.75–1.3, friction ×0.6–1.0, 2 mm noise (no replay)",
+        help="perturbed: cube mass ×0.75–1.3, friction ×0.6–1.0, tracking noise σ = 2 mm "
+        "unclipped (no replay)",
     )
     ev.add_argument(
         "--backend",
