@@ -35,8 +35,8 @@ calibrate: venv
 
 # The two shipped planners (run side by side, one core each; see README "Results").
 train: venv
-	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --seed 1 --no-tp-start & \
-	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --seed 1 --no-tp-start; \
+	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr --dr --seed 1 & \
+	$(BIN)/trifinger-hrl train --out runs/tp_cp --no-dr --seed 1; \
 	wait
 
 # TP+CP+DR on the MuJoCo backend, 1 000 episodes in batched rounds of 100 (docs/batch.md;

@@ -63,7 +63,7 @@ class TrainOptions:
         default=0.1, metadata={"help": "initial SAC entropy coefficient (then tuned)"}
     )
     tp_start: bool = field(
-        default=True,
+        default=False,
         metadata={
             "help": "the untrained actor proposes TP's contacts (its mean head starts at 0) "
             "and explores around them with --tp-start-std; off: SB3's random start"
