@@ -192,6 +192,15 @@ def test_capacity_writes_its_table(tmp_path):
     assert len(rows) == 9 and all(len(row["masses_g"]) == 25 for row in rows)
     assert (tmp_path / "capacity.png").stat().st_size > 20_000
     assert_bad_input(cli("capacity", "--search", "-1"), "--search must be ≥ 0")
+    report = tmp_path / "report.json"
+    segment = {"goal_index": 0, "goal_world_m": [0.0, 0.0, 0.065], "drops": 1}
+    report.write_text(
+        json.dumps({"dynamics": "nominal", "episodes": [{"seed": 0, "segments": [segment]}]})
+    )
+    proc = cli("capacity", "--report", str(report), "--out", str(tmp_path / "m"))
+    assert proc.returncode == 0, proc.stderr
+    assert "| ≥ 2 | 1 | 1 | 1.00 |" in (tmp_path / "m" / "margins.md").read_text()
+    assert_bad_input(cli("capacity", "--report", str(tmp_path / "none.json")), "not an evaluation")
 
 
 def test_help_lists_commands():

@@ -1,5 +1,7 @@
 """The holdable-mass LP: its optimum obeys every constraint, and it moves the right way."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,51 @@ def test_the_table_reports_every_friction_and_height():
         assert all(0.0 <= f <= 1.0 for f in row.holdable_fraction)
         assert list(row.holdable_fraction) == sorted(row.holdable_fraction, reverse=True)
     assert "| tip–cube μ |" in capacity_markdown(rows)
+
+
+def _report(tmp_path, dynamics: str, segments: list[tuple[tuple, int]]):
+    episode = {
+        "seed": 3,
+        "segments": [
+            {"goal_index": k, "goal_world_m": list(goal), "drops": drops}
+            for k, (goal, drops) in enumerate(segments)
+        ],
+    }
+    path = tmp_path / f"{dynamics}.json"
+    path.write_text(json.dumps({"dynamics": dynamics, "episodes": [episode]}))
+    return path
+
+
+def test_segment_margins_are_the_capacity_at_each_goal_over_the_episodes_cube(tmp_path, kin):
+    from trifinger_hrl.evaluation.rollout import episode_dynamics
+    from trifinger_hrl.evaluation.segment_margin import margin_table, segment_margins
+
+    centre, edge = (0.0, 0.0, 0.065), (0.0, 0.15, 0.0335)
+    unreachable = (0.0, -0.25, 0.05)  # outside the arena: the tips cannot get there
+    path = _report(tmp_path, "perturbed", [(centre, 0), (edge, 2), (unreachable, 1)])
+    margins = segment_margins(path)
+    draw = episode_dynamics("perturbed", 3)
+    mu = draw.cube_friction * draw.tip_friction
+    contacts = contacts_from_action(np.zeros(6), 0.0)
+    for m, goal in zip(margins[:2], (centre, edge), strict=True):
+        points, outward = contacts.in_world(np.array(goal), rot_z(0.0))
+        expected = holdable_mass(kin, points, -outward, np.array(goal), mu).holdable_mass_kg
+        assert m.margin == pytest.approx(expected / draw.cube_mass_kg)
+        assert m.tip_cube_mu == pytest.approx(mu)
+    assert margins[2].margin == 0.0  # not reached: no grip at all
+    assert margins[0].margin > margins[1].margin  # the edge right above the table is weaker
+    table = margin_table(margins, "t")
+    assert "| 0 – 1 | 1 | 1 | 1.00 |" in table and "| all | 3 | 3 | 1.00 |" in table
+    nominal = segment_margins(_report(tmp_path, "nominal", [(centre, 0)]))[0]
+    assert nominal.cube_mass_kg == robot.CUBE_MASS_KG and nominal.tip_cube_mu == 0.5
+
+
+def test_segment_margins_refuse_a_report_without_segments(tmp_path):
+    from trifinger_hrl.evaluation.segment_margin import MarginReportError, segment_margins
+
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"dynamics": "nominal", "episodes": [{"seed": 0}]}))
+    with pytest.raises(MarginReportError, match="no goal segments"):
+        segment_margins(old)
+    with pytest.raises(MarginReportError, match="not an evaluation report"):
+        segment_margins(tmp_path / "missing.json")

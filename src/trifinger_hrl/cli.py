@@ -392,10 +392,36 @@ def cmd_capacity(args: argparse.Namespace) -> int:
 
     if args.search < 0:
         raise CliInputError(f"--search must be ≥ 0, got {args.search}")
+    if args.report:
+        return _segment_margins(args.report, Path(args.out))
     rows = capacity_table(search=args.search, seed=args.seed)
     written = write_capacity(rows, Path(args.out))
     print(capacity_markdown(rows), end="")
     print(f"written: {', '.join(str(path) for path in written)}")
+    return 0
+
+
+def _segment_margins(reports: list[str], out: Path) -> int:
+    """``capacity --report``: each goal segment's static margin against its drops."""
+    from trifinger_hrl.atomic import write_text_atomic
+    from trifinger_hrl.evaluation.segment_margin import (
+        MarginReportError,
+        margin_table,
+        segment_margins,
+    )
+
+    tables = []
+    for report in reports:
+        try:
+            margins = segment_margins(report)
+        except MarginReportError as err:
+            raise CliInputError(str(err)) from None
+        tables.append(margin_table(margins, f"`{report}`: {len(margins)} goal segments"))
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "margins.md"
+    write_text_atomic(path, "\n".join(tables))
+    print("\n".join(tables), end="")
+    print(f"written: {path}")
     return 0
 
 
@@ -629,6 +655,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--search", type=int, default=0, help="also the best of N random contact actions (slow)"
     )
     cap.add_argument("--seed", type=int, default=0, help="seed of the random actions")
+    cap.add_argument(
+        "--report",
+        action="append",
+        metavar="REPORT_JSON",
+        help="instead: each goal segment of an evaluation's report.json, its static margin "
+        "(face-centre grasp, the episode's cube) against its drops; repeatable",
+    )
     cap.add_argument("--out", default="capacity", help="output folder (default capacity/)")
     cap.set_defaults(func=cmd_capacity)
 
