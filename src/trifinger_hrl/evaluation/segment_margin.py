@@ -24,7 +24,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.control.grasp_capacity import holdable_mass
 from trifinger_hrl.control.kinematics import TriFingerKinematics
-from trifinger_hrl.evaluation.rollout import episode_dynamics
+from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
 from trifinger_hrl.geometry import rot_z
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 from trifinger_hrl.platform.randomized import NOMINAL_CUBE_FRICTION, NOMINAL_TIP_FRICTION
@@ -58,6 +58,8 @@ def _episodes(path: Path) -> tuple[str, list[dict]]:
         dynamics, episodes = data["dynamics"], data["episodes"]
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise MarginReportError(f"{path}: not an evaluation report.json ({err})") from None
+    if dynamics not in DYNAMICS:
+        raise MarginReportError(f"{path}: unknown dynamics {dynamics!r}")
     if not episodes or any(not e.get("segments") for e in episodes):
         raise MarginReportError(f"{path}: its episodes have no goal segments (an older report)")
     return dynamics, episodes
