@@ -246,8 +246,11 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     saved = json.loads((out / "options.json").read_text())
     assert (saved["gamma"], saved["envs"], saved["workers"]) == (0.9, 3, 1)
     episodes = (out / "episodes.csv").read_text().splitlines()
-    assert episodes[0] == "step,episode,paper_reward,reward,official_score,wall_s,drops"
+    assert episodes[0] == (
+        "step,episode,paper_reward,reward,official_score,wall_s,drops,cube_mass_g,tip_cube_mu"
+    )
     assert [int(row.split(",")[1]) for row in episodes[1:]] == list(range(1, int(stop) + 1))
+    assert all(row.endswith(",94.0,0.5") for row in episodes[1:])  # --no-dr: the nominal cube
     evaluations = (out / "evaluations.csv").read_text().splitlines()
     assert len(evaluations) == 1 + state["rounds"]
     best = json.loads((out / "best.json").read_text())
@@ -259,6 +262,15 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     actor = load_policy(f"sac:{out / 'best_model.npz'}").planner
     observation = np.zeros(OBS_DIM, np.float32)
     assert np.max(np.abs(actor(observation) - policy.planner(observation))) < 1e-5
+
+
+def test_a_resumed_log_keeps_the_columns_it_was_started_with(tmp_path):
+    from trifinger_hrl.planner.train import _append_csv
+
+    path = tmp_path / "episodes.csv"
+    path.write_text("step,episode,drops\n1,1,0\n")  # written by an older version
+    _append_csv(path, {"step": 2, "episode": 2, "drops": 3, "cube_mass_g": 94.0})
+    assert path.read_text().splitlines() == ["step,episode,drops", "1,1,0", "2,2,3"]
 
 
 def test_batched_training_rejects_bad_input(tmp_path):

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.env import PlannerEnvConfig, draw_episode
@@ -35,6 +36,11 @@ from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+from trifinger_hrl.platform.randomized import (
+    NOMINAL_CUBE_FRICTION,
+    NOMINAL_TIP_FRICTION,
+    DynamicsSample,
+)
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.task import Trajectory, paper_reward
@@ -104,6 +110,8 @@ class EpisodeSummary:
     drops: int
     paper_reward: float  # Σ tracking reward (training rows; 0 for evaluation rows)
     episode_return: float  # Σ r_j (training rows; 0 for evaluation rows)
+    cube_mass_kg: float  # the episode's drawn cube
+    tip_cube_mu: float  # its drawn tip–cube friction coefficient (cube × tip)
 
 
 @dataclass(frozen=True)
@@ -127,7 +135,8 @@ class RoundRunner:
         trajectories = [trajectory for trajectory, _ in draws]
         self.n_train, n = len(plan.train), len(draws)
         self.policy = ContactPlannerPolicy(None, config.skill, n=n, kinematics=kinematics)
-        self.platform = BatchedMujocoPlatform([dynamics for _, dynamics in draws])
+        self.dynamics = [dynamics for _, dynamics in draws]
+        self.platform = BatchedMujocoPlatform(self.dynamics)
         self.loop = BatchLoop(
             self.policy,
             trajectories,
@@ -232,6 +241,7 @@ class RoundRunner:
                 r.drops,
                 float(self.tracking_sum[i]) if i < self.n_train else 0.0,
                 float(self.return_sum[i]) if i < self.n_train else 0.0,
+                *_cube(self.dynamics[i]),
             )
             for i, r in enumerate(results)
         ]
@@ -271,3 +281,10 @@ def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
             connection.send(runner.run(sync_ticks, exchange, exit_if_orphaned))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return
+
+
+def _cube(dynamics: DynamicsSample | None) -> tuple[float, float]:
+    """(mass [kg], tip–cube μ) of an episode's cube; None is the nominal one."""
+    if dynamics is None:
+        return robot.CUBE_MASS_KG, NOMINAL_CUBE_FRICTION * NOMINAL_TIP_FRICTION
+    return dynamics.cube_mass_kg, dynamics.cube_friction * dynamics.tip_friction

@@ -36,9 +36,15 @@ def _write_json_atomic(path: Path, data: dict) -> None:
 
 
 def _append_csv(path: Path, row: dict) -> None:
+    """Append ``row``; a file that exists keeps its header (a run resumed from an older
+    version of this code keeps its columns, and the new ones are left out)."""
     new = not path.exists()
+    fieldnames = list(row)
+    if not new:
+        with path.open(newline="") as handle:
+            fieldnames = next(csv.reader(handle), fieldnames)
     with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(row))
+        writer = csv.DictWriter(handle, fieldnames=fieldnames, extrasaction="ignore")
         if new:
             writer.writeheader()
         writer.writerow(row)
@@ -182,6 +188,8 @@ class _RunLog:
                 "official_score": round(summary.score, 1),
                 "wall_s": round(state["wall_s"], 1),
                 "drops": summary.drops,
+                "cube_mass_g": round(summary.cube_mass_kg * 1000.0, 1),
+                "tip_cube_mu": round(summary.tip_cube_mu, 3),
             },
         )
 
