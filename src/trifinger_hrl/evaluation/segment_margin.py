@@ -21,13 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from trifinger_hrl import robot
 from trifinger_hrl.control.grasp_capacity import holdable_mass
 from trifinger_hrl.control.kinematics import TriFingerKinematics
 from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
 from trifinger_hrl.geometry import rot_z
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
-from trifinger_hrl.platform.randomized import NOMINAL_CUBE_FRICTION, NOMINAL_TIP_FRICTION
+from trifinger_hrl.platform.randomized import cube_mass_and_mu
 
 MARGIN_EDGES = (0.0, 1.0, 1.25, 1.5, 2.0, math.inf)
 REACH_TOLERANCE_M = 1e-3  # a goal where inverse kinematics leaves a tip further off: margin 0
@@ -73,13 +72,7 @@ def segment_margins(path: str | Path) -> list[SegmentMargin]:
     margins = []
     for episode in episodes:
         seed = episode["seed"]
-        draw = episode_dynamics(dynamics, seed)
-        mass_kg = robot.CUBE_MASS_KG if draw is None else draw.cube_mass_kg
-        mu = (
-            NOMINAL_CUBE_FRICTION * NOMINAL_TIP_FRICTION
-            if draw is None
-            else draw.cube_friction * draw.tip_friction
-        )
+        mass_kg, mu = cube_mass_and_mu(episode_dynamics(dynamics, seed))
         for segment in episode["segments"]:
             goal = np.asarray(segment["goal_world_m"], dtype=float)
             points, outward = contacts.in_world(goal, rot_z(0.0))

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.env import PlannerEnvConfig, draw_episode
@@ -36,11 +35,7 @@ from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.platform.randomized import (
-    NOMINAL_CUBE_FRICTION,
-    NOMINAL_TIP_FRICTION,
-    DynamicsSample,
-)
+from trifinger_hrl.platform.randomized import cube_mass_and_mu
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.task import Trajectory, paper_reward
@@ -241,7 +236,7 @@ class RoundRunner:
                 r.drops,
                 float(self.tracking_sum[i]) if i < self.n_train else 0.0,
                 float(self.return_sum[i]) if i < self.n_train else 0.0,
-                *_cube(self.dynamics[i]),
+                *cube_mass_and_mu(self.dynamics[i]),
             )
             for i, r in enumerate(results)
         ]
@@ -281,10 +276,3 @@ def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
             connection.send(runner.run(sync_ticks, exchange, exit_if_orphaned))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return
-
-
-def _cube(dynamics: DynamicsSample | None) -> tuple[float, float]:
-    """(mass [kg], tip–cube μ) of an episode's cube; None is the nominal one."""
-    if dynamics is None:
-        return robot.CUBE_MASS_KG, NOMINAL_CUBE_FRICTION * NOMINAL_TIP_FRICTION
-    return dynamics.cube_mass_kg, dynamics.cube_friction * dynamics.tip_friction

@@ -158,8 +158,7 @@ def start_at_tp(model, std: float) -> None:
     log-std head's weights and setting its bias to ``ln std``.
 
     The heads still learn: their gradients ``∂L/∂W = δ h_Kᵀ`` do not vanish at W = 0.
-    A random start instead proposes contacts far from TP's, which drop the cube
-    (docs/batch.md, "Batched training").
+    Against SB3's random start it measured a tie (docs/batch.md, "Batched training").
     """
     import torch
 

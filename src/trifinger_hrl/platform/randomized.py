@@ -123,6 +123,14 @@ class DynamicsSample:
     noise_seed: int = 0
 
 
+def cube_mass_and_mu(dynamics: DynamicsSample | None) -> tuple[float, float]:
+    """(mass [kg], tip–cube friction coefficient) of an episode's cube; None is the
+    nominal cube. Both simulators combine the two frictions as their product."""
+    if dynamics is None:
+        return robot.CUBE_MASS_KG, NOMINAL_CUBE_FRICTION * NOMINAL_TIP_FRICTION
+    return dynamics.cube_mass_kg, dynamics.cube_friction * dynamics.tip_friction
+
+
 @dataclass
 class _Pose:
     position: np.ndarray
