@@ -49,8 +49,14 @@ def quintic_path(
 
     ``start`` and ``end`` are (B, …, 3) for a batch of B paths; ``duration_s`` and
     ``start_time_s`` are (B,); all are evaluated at the absolute time ``time_s``.
+    A batch of one path (the real robot's) scales in scalar arithmetic: the same
+    operations in the same order, so the same bits, at a tenth of an array's cost.
     """
+    if len(duration_s) == 1:
+        duration_s, start_time_s = duration_s[0], start_time_s[0]
     s, ds, dds = quintic_scaling(time_s - start_time_s, duration_s)
-    shape = s.shape + (1,) * (start.ndim - s.ndim)
+    if np.ndim(s):  # one scaling per path, over the path's trailing axes
+        shape = s.shape + (1,) * (start.ndim - s.ndim)
+        s, ds, dds = s.reshape(shape), ds.reshape(shape), dds.reshape(shape)
     delta = end - start
-    return start + s.reshape(shape) * delta, ds.reshape(shape) * delta, dds.reshape(shape) * delta
+    return start + s * delta, ds * delta, dds * delta

@@ -7,6 +7,7 @@ or ``robot_fingers``, the same fields) into one-row arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,5 +81,5 @@ class JointCommands:
         """Row ``episode`` as a ``JointCommand`` (position None where the row is NaN)."""
         position = self.position_rad[episode]
         return JointCommand.trusted(
-            self.torque_Nm[episode], None if np.isnan(position[0]) else position
+            self.torque_Nm[episode], None if math.isnan(position[0]) else position
         )

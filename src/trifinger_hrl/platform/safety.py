@@ -29,6 +29,7 @@ that raises gives every episode a safe hold.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -121,8 +122,8 @@ class TrackingMonitor:
         stamp = camera.timestamp_s
         position = camera.position_m
         if (
-            np.isfinite(position.sum() + camera.orientation_xyzw.sum() + stamp.sum())
-            and (camera.confidence > 0.0).all()
+            math.isfinite(position.sum() + camera.orientation_xyzw.sum() + stamp.sum())
+            and camera.confidence.min() > 0.0
         ):
             usable = check
         else:
@@ -248,7 +249,7 @@ class SafetyLayer:
         """Safe commands of every episode for the next tick; never raises."""
         counts, n = self.count_arrays, self.n
         q, dq = robots.position_rad, robots.velocity_radps
-        observed = self._all if np.isfinite(q.sum() + dq.sum()) else _finite_rows(q, dq)
+        observed = self._all if math.isfinite(q.sum() + dq.sum()) else _finite_rows(q, dq)
         try:
             fine = self.tracking.ok(t, camera, observed)  # tracked (and so observed)
         except (AttributeError, TypeError, ValueError, IndexError):
@@ -285,7 +286,7 @@ class SafetyLayer:
                 return JointCommands(torque, position)
         wanted_torque, wanted_position = commands.torque_Nm, commands.position_rad
         good = fine
-        if not np.isfinite(wanted_torque.sum() + wanted_position.sum()):
+        if not math.isfinite(wanted_torque.sum() + wanted_position.sum()):
             # some rows have no joint targets (NaN), or a bad value
             targets = ~np.isnan(wanted_position).all(axis=1)
             valid = _finite_rows(wanted_torque) & (~targets | _finite_rows(wanted_position))
@@ -331,10 +332,11 @@ class SafetyLayer:
         """
         mid, half = self._bounds
         stacked = np.concatenate((torque, position, q, dq), axis=1)
-        near = (np.abs(stacked - mid) > half).any(axis=1)  # a NaN target compares False
+        beyond = np.abs(stacked - mid) > half  # a NaN target compares False
         safe_position = clip_joint_targets(position, self._soft_low, self._soft_high)
-        if not near.any():
+        if not beyond.any():
             return torque, safe_position
+        near = beyond.any(axis=1)
         episodes = np.arange(self.n)[rows][near]
         torque = torque.copy()
         torque[near] = self._filter_near_limits(

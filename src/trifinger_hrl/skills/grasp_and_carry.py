@@ -242,7 +242,8 @@ class GraspAndCarry:
         q, dq = robots.position_rad, robots.velocity_radps
         kinematics, estimator = self.kinematics, self.estimator
         carrying = self.phase == CARRY
-        if self._position_mode and carrying.all():
+        all_carrying = bool(carrying.all())
+        if self._position_mode and all_carrying:
             tips, jacobians = kinematics.tip_positions(q), None  # J only with the QP (100 Hz)
         else:
             tips, jacobians = kinematics.tips_and_jacobians(q)
@@ -257,8 +258,9 @@ class GraspAndCarry:
         if estimator.changed or time_s >= self._next_event_s:
             self._change_phases(t, time_s, tips, camera)
             carrying = self.phase == CARRY
+            all_carrying = bool(carrying.all())
 
-        if carrying.all():  # the common tick: no gathering
+        if all_carrying:  # the common tick: no gathering
             torque, position = self._carry_command(
                 slice(None), t, q, dq, tips, jacobians, gravity, cube_est
             )
@@ -470,8 +472,8 @@ class GraspAndCarry:
         integral = np.minimum(np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m)
         cube_target = ref_pos + integral
         floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
-        low = cube_target[:, 2] < floor_m
-        if low.any():
+        if cube_target[:, 2].min() < floor_m:
+            low = cube_target[:, 2] < floor_m
             # the table: a target below resting height drags the cube along it (and out of
             # the grasp); floor the target and keep the integral from winding up against it
             integral[low, 2] = np.maximum(
