@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.flags import all_true, any_true
 
 
 @dataclass(frozen=True)
@@ -85,9 +86,9 @@ class CubeStateEstimator:
         self._history[:, t % ring] = centroid
         self.new_frame = camera_timestamp != self._last_timestamp
         self.changed = False
-        if self.new_frame.any():
+        if any_true(self.new_frame):
             self.new_frame &= (confidence >= self.config.min_confidence) | ~self._seen_frame
-            self.changed = bool(self.new_frame.any())
+            self.changed = any_true(self.new_frame)
         if self.changed:
             new = self.new_frame
             self._last_timestamp = np.where(new, camera_timestamp, self._last_timestamp)
@@ -96,7 +97,7 @@ class CubeStateEstimator:
             remeasure = held & (new | ~self.offset_valid)
         else:
             remeasure = held > self.offset_valid  # held, and no offset yet
-        if remeasure.any():
+        if any_true(remeasure):
             self.changed = True
             captured = self._history[:, (t - self.config.delay_steps) % ring]
             measured = self.camera_position - captured
@@ -104,6 +105,6 @@ class CubeStateEstimator:
             offset = np.where(self.offset_valid[:, None], blended, measured)
             self.offset = np.where(remeasure[:, None], offset, self.offset)
         self.offset_valid = held
-        if held.all():
+        if all_true(held):
             return centroid + self.offset
         return np.where(held[:, None], centroid + self.offset, self.camera_position)

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trifinger_hrl.flags import any_true
 from trifinger_hrl.geometry import Contacts
 from trifinger_hrl.planner.contact_space import (
     ACTION_DIM,
@@ -161,7 +162,7 @@ class ContactPlannerPolicy(Policy):
 
     def act_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
         """Commands of all episodes for the next tick; a planner decides where one is due."""
-        if self.planner is not None and self.decisions_due.any():
+        if self.planner is not None and any_true(self.decisions_due):
             for i in np.flatnonzero(self.decisions_due):
                 observation = self.observation_of(
                     t, camera.position_m[i], camera.orientation_xyzw[i], i

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.platform.mujoco_model import NOMINAL_PHYSICS, MujocoPhysics, build_model
 
 PD_KP = np.array([15.0, 15.0, 9.0] * robot.N_FINGERS)
@@ -46,7 +47,7 @@ def _clip_in_place(values: np.ndarray, bound: float) -> None:
 def _with_defaults(gains: np.ndarray, defaults: np.ndarray) -> np.ndarray:
     """``gains`` with each NaN replaced by the default gain."""
     nan = np.isnan(gains)
-    if nan.all():
+    if all_true(nan):
         return defaults
     return np.where(nan, defaults, gains)
 
@@ -251,9 +252,9 @@ class MujocoTriFingerPlatform:
         torque = action.torque.copy()
         target = action.position
         target_nan = np.isnan(target)
-        if not target_nan.all():
+        if not all_true(target_nan):
             pd = kp * (target - q) - kd * qd
-            if target_nan.any():
+            if any_true(target_nan):
                 pd[target_nan] = 0.0
             torque += pd
         _clip_in_place(torque, MAX_MOTOR_TORQUE_NM)

@@ -37,6 +37,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.flags import any_true
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 
@@ -133,7 +134,7 @@ class TrackingMonitor:
                 & _finite_rows(position, camera.orientation_xyzw, stamp[:, None])
             )
         new = usable & (stamp != self._last_stamp)
-        if new.any():  # a new frame: check it, then trust it until the next
+        if any_true(new):  # a new frame: check it, then trust it until the next
             self._last_stamp = np.where(new, stamp, self._last_stamp)
             self._frame_seen_t = np.where(new, t, self._frame_seen_t)
             self._ok = np.where(new, self._plausible(new, position, stamp), self._ok)
@@ -334,7 +335,7 @@ class SafetyLayer:
         stacked = np.concatenate((torque, position, q, dq), axis=1)
         beyond = np.abs(stacked - mid) > half  # a NaN target compares False
         safe_position = clip_joint_targets(position, self._soft_low, self._soft_high)
-        if not beyond.any():
+        if not any_true(beyond):
             return torque, safe_position
         near = beyond.any(axis=1)
         episodes = np.arange(self.n)[rows][near]

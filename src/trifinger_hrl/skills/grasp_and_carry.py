@@ -44,6 +44,7 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
 from trifinger_hrl.control.quintic import check_durations, quintic_path
+from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
@@ -242,7 +243,7 @@ class GraspAndCarry:
         q, dq = robots.position_rad, robots.velocity_radps
         kinematics, estimator = self.kinematics, self.estimator
         carrying = self.phase == CARRY
-        all_carrying = bool(carrying.all())
+        all_carrying = all_true(carrying)
         if self._position_mode and all_carrying:
             tips, jacobians = kinematics.tip_positions(q), None  # J only with the QP (100 Hz)
         else:
@@ -258,7 +259,7 @@ class GraspAndCarry:
         if estimator.changed or time_s >= self._next_event_s:
             self._change_phases(t, time_s, tips, camera)
             carrying = self.phase == CARRY
-            all_carrying = bool(carrying.all())
+            all_carrying = all_true(carrying)
 
         if all_carrying:  # the common tick: no gathering
             torque, position = self._carry_command(
@@ -269,7 +270,7 @@ class GraspAndCarry:
             return JointCommands(torque, position)
         torque = np.empty((self.n, robot.N_JOINTS))
         position = np.full((self.n, robot.N_JOINTS), np.nan)
-        if carrying.any():
+        if any_true(carrying):
             c = np.flatnonzero(carrying)
             torque[c], position[c] = self._carry_command(
                 c, t, q[c], dq[c], tips[c], jacobians, gravity[c], cube_est[c]
