@@ -13,6 +13,7 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics
 from trifinger_hrl.control.quintic import check_durations, quintic_path, quintic_scaling
+from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 
 RNG = np.random.default_rng(42)
@@ -61,6 +62,22 @@ def test_quintic_derivatives_match_finite_differences():
     assert not np.allclose(path(1.25)[0][0], end[0])
 
 
+def test_a_single_path_gives_the_bits_it_gives_inside_a_batch():
+    """One path (the real robot's carry) is scaled in scalar arithmetic; the same path as
+    a row of a batch goes through array arithmetic. Both must give the same bits."""
+    start, end = RNG.normal(size=(3, 3, 3)), RNG.normal(size=(3, 3, 3))
+    duration_s, begin_s = np.array([1.3, 0.7, 0.9]), np.array([0.2, 0.5, 0.1])
+    for t in (0.0, 0.3337, 0.61, 0.999, 1.2, 2.0):
+        batch = quintic_path(start, end, duration_s, begin_s, t)
+        for row in range(3):
+            one = quintic_path(
+                start[row : row + 1], end[row : row + 1], duration_s[[row]], begin_s[[row]], t
+            )
+            for of_one, of_batch in zip(one, batch, strict=True):
+                assert of_one.shape == (1, 3, 3)
+                assert of_one.tobytes() == of_batch[row : row + 1].tobytes()
+
+
 def test_path_durations_are_checked_where_paths_are_made():
     check_durations("d", [0.1, 2.0])
     for bad in ([0.0], [1.0, -1.0], [np.inf]):
@@ -68,6 +85,14 @@ def test_path_durations_are_checked_where_paths_are_made():
             check_durations("d", bad)
     with pytest.raises(ValueError, match="approach_leg_s"):
         SkillConfig(approach_leg_s=(0.7, 0.0, 0.3))
+
+
+def test_the_loops_truth_tests_agree_with_numpys():
+    for shape in ((0,), (1,), (3,), (64,), (2, 9)):
+        for fill in (False, True, None):
+            flags = RNG.random(shape) < 0.5 if fill is None else np.full(shape, fill)
+            assert any_true(flags) == bool(flags.any())
+            assert all_true(flags) == bool(flags.all())
 
 
 # -- kinematics and dynamics ---------------------------------------------------------------
