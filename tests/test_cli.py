@@ -79,6 +79,10 @@ def test_evaluate_on_mujoco_skips_the_replay(tmp_path):
     assert report["backend"] == "mujoco" and report["all_replays_verified"] is None
     assert report["episodes"][0]["steps"] == 1500
     assert "simulator: mujoco" in (out / "report.md").read_text()
+    proc = cli("drops", str(out / "report.json"))  # when its drops came
+    assert proc.returncode == 0, proc.stderr
+    assert f"| all | {report['episodes'][0]['drops']} | " in proc.stdout
+    assert_bad_input(cli("drops", str(tmp_path / "none.json")), "cannot read")
     proc = cli("evaluate", "--backend", "gazebo", "--out", str(tmp_path / "none"))
     assert proc.returncode == 2 and "invalid choice: 'gazebo'" in proc.stderr
 

@@ -1,8 +1,13 @@
-"""Drops, recovery times and time not carrying from a policy's phase changes."""
+"""Drops, recovery times and time not carrying from a policy's phase changes; when drops came."""
+
+import dataclasses
 
 import pytest
 
+from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
+from trifinger_hrl.evaluation.drop_timing import DropTimingError, drop_timing, timing_table
 from trifinger_hrl.evaluation.recovery import recovery_stats
+from trifinger_hrl.evaluation.report import EpisodeReport
 
 
 def test_an_episode_without_drops_only_misses_the_first_grasp():
@@ -44,3 +49,63 @@ def test_a_drop_the_episode_never_recovers_from_is_counted():
 def test_a_policy_without_phases_never_carries():
     stats = recovery_stats([], episode_s=10.0)
     assert stats.drops == 0 and stats.not_carrying_s == pytest.approx(10.0)
+
+
+def _episode(phase_changes, goal_starts_s, index=0):
+    """An episode report with these phase changes and goals switching at these times."""
+    segments = tuple(
+        SegmentRecord(k, (0.0, 0.0, 0.07), None if k == 0 else 0.07, int(s * 1000), 10_000, 0.0, 0)
+        for k, s in enumerate(goal_starts_s)
+    )
+    return EpisodeReport(
+        index=index,
+        seed=index,
+        score=0.0,
+        steps=120_000,
+        paper_reward=0.0,
+        replay_verified=None,
+        replay_score=None,
+        replay_message="",
+        wall_s=0.0,
+        replay_wall_s=0.0,
+        commands_over_limits=0,
+        drops=0,
+        cost=CostBreakdown(0.0, 0.0, 0.0, 0.0, 0.0),
+        action_log="",
+        plot="",
+        segments=segments,
+        recovery=recovery_stats(phase_changes, episode_s=120.0),
+    )
+
+
+def test_drops_are_told_apart_by_when_they_came():
+    changes = [
+        (0.0, "approach"),
+        (1.7, "carry"),
+        (35.6, "release"),  # 5.6 s into goal 1: a carry
+        (36.1, "approach"),
+        (38.0, "carry"),
+        (38.4, "release"),  # 0.4 s after carrying again: a re-lift, and a repeat at goal 1
+        (38.9, "approach"),
+        (41.0, "carry"),
+        (45.0, "release"),  # 5 s into goal 2, 4 s after carrying again: a carry
+        (45.5, "approach"),
+        (47.5, "carry"),
+        (50.3, "release"),  # 0.3 s after the switch to goal 3: a move
+        (50.8, "approach"),
+        (59.8, "carry"),
+        (60.2, "release"),  # both a re-lift and just after a switch: a re-lift comes first
+        (60.7, "approach"),
+    ]
+    timing = drop_timing([_episode(changes, (0.0, 30.0, 40.0, 50.0, 60.0))])
+    assert (timing.carry, timing.relift, timing.move, timing.repeats) == (2, 2, 1, 1)
+    assert timing.drops == 5 and timing.episodes == 1
+    table = timing_table(timing, "t")
+    assert "| on a re-lift (within 1 s of carrying again after a drop) | 2 | 2.00 | 40 % |" in table
+    assert "| all | 5 | 5.00 | 100 % |" in table
+
+
+def test_drop_timing_needs_segments_and_recovery():
+    old = dataclasses.replace(_episode([(0.0, "approach")], (0.0,)), recovery=None)
+    with pytest.raises(DropTimingError, match="run the evaluation again"):
+        drop_timing([old])

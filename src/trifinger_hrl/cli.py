@@ -1,4 +1,4 @@
-"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, ablation, capacity, train,
+"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, drops, ablation, capacity, train,
 export-actor, replay, run, plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
@@ -224,6 +224,23 @@ def cmd_arena_map(args: argparse.Namespace) -> int:
     except ArenaMapError as err:
         raise CliInputError(str(err)) from None
     print(f"arena map: {path}")
+    return 0
+
+
+def cmd_drops(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.arena_map import ArenaMapError, load_episodes
+    from trifinger_hrl.evaluation.drop_timing import DropTimingError, drop_timing, timing_table
+
+    tables = []
+    for report in args.reports:
+        try:
+            timing = drop_timing(load_episodes([report]))
+        except ArenaMapError as err:
+            raise CliInputError(str(err)) from None
+        except DropTimingError as err:
+            raise CliInputError(f"{report}: {err}") from None
+        tables.append(timing_table(timing, f"{report}: {timing.episodes} episodes"))
+    print("\n".join(tables), end="")
     return 0
 
 
@@ -593,6 +610,10 @@ def build_parser() -> argparse.ArgumentParser:
     am.add_argument("reports", nargs="+", metavar="REPORT", help="report.json or robustness.json")
     am.add_argument("--out", default="arena_map.png", help="PNG path (default arena_map.png)")
     am.set_defaults(func=cmd_arena_map)
+
+    dr = sub.add_parser("drops", help="when the cube was lost: re-lifts, moves, carries")
+    dr.add_argument("reports", nargs="+", metavar="REPORT", help="report.json or robustness.json")
+    dr.set_defaults(func=cmd_drops)
 
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
     _add_protocol_options(ab, out_default="ablation")
