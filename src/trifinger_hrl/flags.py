@@ -1,8 +1,8 @@
 """Truth tests of boolean arrays, for the 1 kHz loop.
 
-On the loop's small arrays ``np.count_nonzero`` answers in about a third of the time
-of ``ndarray.any`` / ``ndarray.all``, which go through a Python wrapper and a ufunc
-reduction: a few microseconds saved per call, several calls per tick.
+``np.count_nonzero`` skips the Python wrapper and the ufunc reduction that
+``ndarray.any`` / ``ndarray.all`` go through, which on the loop's small arrays cost
+more than the test itself; the tick makes several such tests.
 """
 
 from __future__ import annotations

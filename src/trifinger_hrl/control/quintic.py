@@ -50,7 +50,7 @@ def quintic_path(
     ``start`` and ``end`` are (B, …, 3) for a batch of B paths; ``duration_s`` and
     ``start_time_s`` are (B,); all are evaluated at the absolute time ``time_s``.
     A batch of one path (the real robot's) scales in scalar arithmetic: the same
-    operations in the same order, so the same bits, at a tenth of an array's cost.
+    operations in the same order, so the same bits, without an array call per operation.
     """
     if len(duration_s) == 1:
         duration_s, start_time_s = duration_s[0], start_time_s[0]
