@@ -69,6 +69,12 @@ def test_evaluate_smoke(tmp_path):
         assert (out / episode["plot"]).is_file()
         assert episode["replay_verified"] is None
     assert "mean" in (out / "report.md").read_text()
+    report_path = str(out / "report.json")  # a run against itself: paired, no difference
+    proc = cli("compare", "--base", report_path, "--new", report_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "2 trajectories paired by seed (0–1)" in proc.stdout
+    assert "+0.0 ± 0.0 (0.0 s.e.): tie" in proc.stdout
+    assert_bad_input(cli("compare", "--base", report_path, "--new", "none.json"), "cannot read")
 
 
 def test_evaluate_on_mujoco_skips_the_replay(tmp_path):

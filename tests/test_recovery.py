@@ -2,6 +2,7 @@
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
@@ -109,3 +110,33 @@ def test_drop_timing_needs_segments_and_recovery():
     old = dataclasses.replace(_episode([(0.0, "approach")], (0.0,)), recovery=None)
     with pytest.raises(DropTimingError, match="run the evaluation again"):
         drop_timing([old])
+
+
+def test_two_runs_are_paired_by_seed_and_a_small_difference_is_a_tie():
+    from trifinger_hrl.evaluation.paired import PairingError, comparison_table, paired_comparison
+
+    def episode(seed):
+        return _episode([(0.0, "approach")], [0.0], seed)
+
+    def run(scores, drops=0, first_seed=0):
+        return [
+            dataclasses.replace(episode(first_seed + i), score=s, drops=drops)
+            for i, s in enumerate(scores)
+        ]
+
+    base = run([-1000.0, -2000.0, -3000.0, -4000.0])
+    # the new run in another order, one seed more: only seeds 0–3 pair up
+    better = list(reversed(run([-900.0, -1890.0, -2910.0, -3880.0, -50.0], drops=1)))
+    comparison = paired_comparison(base, better)
+    assert comparison.seeds == (0, 1, 2, 3)
+    assert comparison.difference == pytest.approx(105.0)  # 100, 110, 90, 120
+    assert comparison.difference_se == pytest.approx(np.std([100, 110, 90, 120], ddof=1) / 2)
+    assert comparison.verdict == "better"
+    assert comparison.new.drops_per_episode == 1.0 and comparison.base.worst == -4000.0
+    noisy = run([-500.0, -2500.0, -2900.0, -4100.0])  # +500, −500, +100, −100
+    assert paired_comparison(base, noisy).verdict == "tie"
+    assert "tie" in comparison_table(paired_comparison(base, noisy), "a", "b")
+    with pytest.raises(PairingError, match="share 0 trajectory seed"):
+        paired_comparison(base, run([-1.0, -2.0], first_seed=10))
+    with pytest.raises(PairingError, match="appears twice"):
+        paired_comparison(base + base[:1], better)

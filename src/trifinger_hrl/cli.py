@@ -244,6 +244,20 @@ def cmd_drops(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.arena_map import ArenaMapError, load_episodes
+    from trifinger_hrl.evaluation.paired import PairingError, comparison_table, paired_comparison
+
+    try:
+        comparison = paired_comparison(load_episodes(args.base), load_episodes(args.new))
+    except ArenaMapError as err:
+        raise CliInputError(str(err)) from None
+    except PairingError as err:
+        raise CliInputError(str(err)) from None
+    print(comparison_table(comparison, " + ".join(args.base), " + ".join(args.new)), end="")
+    return 0
+
+
 def _train_run_variant(label: str, folder: str):
     from trifinger_hrl.evaluation.ablation import Variant
 
@@ -614,6 +628,17 @@ def build_parser() -> argparse.ArgumentParser:
     dr = sub.add_parser("drops", help="when the cube was lost: re-lifts, moves, carries")
     dr.add_argument("reports", nargs="+", metavar="REPORT", help="report.json or robustness.json")
     dr.set_defaults(func=cmd_drops)
+
+    cm = sub.add_parser("compare", help="two runs paired by trajectory seed: the difference")
+    for name in ("base", "new"):
+        cm.add_argument(
+            f"--{name}",
+            nargs="+",
+            required=True,
+            metavar="REPORT",
+            help=f"the {name} run's report.json or robustness.json (several: their seeds pooled)",
+        )
+    cm.set_defaults(func=cmd_compare)
 
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
     _add_protocol_options(ab, out_default="ablation")
