@@ -154,7 +154,11 @@ def test_settings_override_nested_fields_and_reject_bad_ones():
     policy = trifinger_hrl.load_policy("heuristic", ["timing.anticipation_s=0.3", "grasp_s=0.5"])
     assert policy.skills.config.timing.anticipation_s == 0.3
     assert policy.skills.config.grasp_s == 0.5
+    for word, value in [("false", False), ("0", False), ("True", True), ("yes", True)]:
+        config = trifinger_hrl.load_policy("heuristic", [f"lone_on_hinge={word}"]).skills.config
+        assert config.lone_on_hinge is value
     for bad, needle in [
+        ("lone_on_hinge=maybe", "is not a bool"),
         ("nope=1", "'nope' is not one of"),
         ("timing.anticipation_s=soon", "is not a float"),
         ("carry_mode=teleport", "carry_mode must be one of"),
@@ -321,3 +325,23 @@ def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg)
     result = run_episode(policy, trajectory, platform, 5000, safety_config=SIMULATION_SAFETY)
     assert result.drops == 0 and policy.status == Phase.CARRY.value
     assert np.linalg.norm(result.trace.cube_pos_world_m[-1] - goal) < 0.01
+
+
+@pytest.mark.parametrize("on_hinge", [False, True])
+def test_the_lone_finger_goes_onto_the_hinge_only_when_asked(on_hinge):
+    """The skills' fingertip targets use the chosen contacts, or, with ``lone_on_hinge``,
+    the lone finger (finger 0, on +y) moved to the height of the pair's hinge."""
+    from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+    from trifinger_hrl.planner.contact_space import contacts_from_action
+    from trifinger_hrl.skills.grasp_and_carry import GraspAndCarry
+
+    chosen = contacts_from_action(np.array([0.0, 0.5, 0.0, 0.6, 0.0, -0.3]), 0.0)
+    config = SkillConfig(lone_on_hinge=on_hinge)
+    skills = GraspAndCarry(lambda i, view: chosen, config, ClosedFormKinematics())
+    skills.reset(TRAJECTORY)
+    skills.step(0, _RobotObservation(), _CameraObservation(robot.INITIAL_CUBE_POS_WORLD, 0.0))
+    heights = skills._tip_offsets[0, :, 2]  # fingertip target − cube centre, z [m]
+    pair = chosen.points_cube_m[1:, 2]
+    np.testing.assert_allclose(heights[1:], pair, atol=1e-12)  # the pair where it was chosen
+    expected = pair.mean() if on_hinge else chosen.points_cube_m[0, 2]
+    assert heights[0] == pytest.approx(expected, abs=1e-12)

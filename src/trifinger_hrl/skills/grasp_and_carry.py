@@ -49,6 +49,7 @@ from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming
+from trifinger_hrl.skills.hinge import onto_hinge
 from trifinger_hrl.task import Trajectory
 
 GRAVITY_MPS2 = np.array([0.0, 0.0, 9.81])
@@ -88,6 +89,8 @@ class SkillConfig:
     above_m: float = 0.04  # first key point this much above the pre-contact point
     squeeze_depth_m: float = 0.004  # contact target this far inside the face
     unopposed_squeeze_depth_m: float = 0.001  # … for a finger nothing presses against
+    lone_on_hinge: bool = False  # that finger presses through the pair's hinge (``hinge``)
+    contact_band_m: float = 0.6 * robot.CUBE_WIDTH_M / 2  # contact heights stay within ±this
     approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
     grasp_s: float = 0.3
     release_s: float = 0.5
@@ -148,7 +151,7 @@ def _replace_path(config, path: list[str], value: str, setting: str):
                 f"setting {setting!r}: {path[0]!r} cannot be set from the command line"
             )
         try:
-            new = type(current)(value)
+            new = _parse_bool(value) if isinstance(current, bool) else type(current)(value)
         except ValueError:
             raise SettingError(
                 f"setting {setting!r}: {value!r} is not a {type(current).__name__}"
@@ -157,6 +160,13 @@ def _replace_path(config, path: list[str], value: str, setting: str):
         return dataclasses.replace(config, **{path[0]: new})
     except ValueError as err:
         raise SettingError(f"setting {setting!r}: {err}") from None
+
+
+def _parse_bool(value: str) -> bool:
+    words = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
+    if value.lower() not in words:
+        raise ValueError(value)
+    return words[value.lower()]
 
 
 class GraspAndCarry:
@@ -337,6 +347,8 @@ class GraspAndCarry:
         yaw = reduced_yaw(quat_xyzw)
         goal = self.trajectories[i].active_goal(t)
         contacts = self.choose_contacts(i, CubeView(t, cube_pos, yaw, goal))
+        if cfg.lone_on_hinge:
+            contacts = onto_hinge(contacts, cfg.contact_band_m)
         world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
         points, outward = contacts.in_world(cube_pos, world_from_cube)
         depth_m = np.where(unopposed(-outward), cfg.unopposed_squeeze_depth_m, cfg.squeeze_depth_m)
