@@ -113,7 +113,12 @@ def test_drop_timing_needs_segments_and_recovery():
 
 
 def test_two_runs_are_paired_by_seed_and_a_small_difference_is_a_tie():
-    from trifinger_hrl.evaluation.paired import PairingError, comparison_table, paired_comparison
+    from trifinger_hrl.evaluation.paired import (
+        PairingError,
+        comparison_table,
+        paired_comparison,
+        seed_ranges,
+    )
 
     def episode(seed):
         return _episode([(0.0, "approach")], [0.0], seed)
@@ -136,6 +141,7 @@ def test_two_runs_are_paired_by_seed_and_a_small_difference_is_a_tie():
     noisy = run([-500.0, -2500.0, -2900.0, -4100.0])  # +500, −500, +100, −100
     assert paired_comparison(base, noisy).verdict == "tie"
     assert "tie" in comparison_table(paired_comparison(base, noisy), "a", "b")
+    assert seed_ranges([1000, 3, 0, 1, 1001, 2, 7]) == "0–3, 7, 1000–1001"
     with pytest.raises(PairingError, match="share 0 trajectory seed"):
         paired_comparison(base, run([-1.0, -2.0], first_seed=10))
     with pytest.raises(PairingError, match="appears twice"):

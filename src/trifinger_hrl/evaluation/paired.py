@@ -97,6 +97,17 @@ def paired_comparison(
     )
 
 
+def seed_ranges(seeds: Sequence[int]) -> str:
+    """Sorted seeds as runs of consecutive ones: ``0–63, 1000–1063``."""
+    runs: list[list[int]] = []
+    for seed in sorted(seeds):
+        if runs and seed == runs[-1][1] + 1:
+            runs[-1][1] = seed
+        else:
+            runs.append([seed, seed])
+    return ", ".join(str(a) if a == b else f"{a}–{b}" for a, b in runs)
+
+
 def comparison_table(comparison: PairedComparison, base_name: str, new_name: str) -> str:
     """Markdown: each run's mean ± s.e., worst episode and drops, then the difference."""
 
@@ -113,7 +124,7 @@ def comparison_table(comparison: PairedComparison, base_name: str, new_name: str
         ratio = 0.0 if c.difference == 0 else math.inf
     return "\n".join(
         [
-            f"{len(c.seeds)} trajectories paired by seed ({c.seeds[0]}–{c.seeds[-1]})",
+            f"{len(c.seeds)} trajectories paired by seed ({seed_ranges(c.seeds)})",
             "",
             "| run | mean ± s.e. | worst | drops / episode |",
             "|---|---:|---:|---:|",
