@@ -250,9 +250,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     try:
         comparison = paired_comparison(load_episodes(args.base), load_episodes(args.new))
-    except ArenaMapError as err:
-        raise CliInputError(str(err)) from None
-    except PairingError as err:
+    except (ArenaMapError, PairingError) as err:
         raise CliInputError(str(err)) from None
     print(comparison_table(comparison, " + ".join(args.base), " + ".join(args.new)), end="")
     return 0

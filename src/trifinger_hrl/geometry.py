@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 QUARTER_TURN_RAD = math.pi / 2
+USABLE_FRACTION = 0.6  # central part of a side face that contacts may use, in both directions
 
 
 def rot_z(angle_rad: float) -> np.ndarray:

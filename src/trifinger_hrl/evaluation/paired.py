@@ -61,7 +61,8 @@ def _by_seed(episodes: Sequence[EpisodeReport], name: str) -> dict[int, EpisodeR
     return found
 
 
-def _standard_error(values: np.ndarray) -> float:
+def standard_error(values: np.ndarray) -> float:
+    """``std(values, ddof=1) / √n``; NaN for fewer than two values."""
     return float(values.std(ddof=1) / math.sqrt(len(values))) if len(values) > 1 else math.nan
 
 
@@ -69,7 +70,7 @@ def _summary(episodes: list[EpisodeReport]) -> RunSummary:
     scores = np.array([e.score for e in episodes])
     return RunSummary(
         mean=float(scores.mean()),
-        standard_error=_standard_error(scores),
+        standard_error=standard_error(scores),
         worst=float(scores.min()),
         drops_per_episode=sum(e.drops for e in episodes) / len(episodes),
     )
@@ -93,7 +94,7 @@ def paired_comparison(
         base=_summary(base_eps),
         new=_summary(new_eps),
         difference=float(differences.mean()),
-        difference_se=_standard_error(differences),
+        difference_se=standard_error(differences),
     )
 
 

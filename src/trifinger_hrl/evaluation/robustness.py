@@ -28,6 +28,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_trajectories
+from trifinger_hrl.evaluation.paired import standard_error
 from trifinger_hrl.evaluation.report import EpisodeReport
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import SIMULATORS
@@ -211,7 +212,7 @@ class CellResult:
             scores=tuple(float(s) for s in scores),
             drops=tuple(e.drops for e in episodes),
             mean_score=float(scores.mean()),
-            score_sem=None if len(scores) < 2 else float(scores.std(ddof=1) / np.sqrt(len(scores))),
+            score_sem=None if len(scores) < 2 else standard_error(scores),
             worst_score=float(scores.min()),
             drops_per_episode=float(np.mean([e.drops for e in episodes])),
             episodes=tuple(episodes),

@@ -20,11 +20,10 @@ import math
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.geometry import Contacts, rot_z
+from trifinger_hrl.geometry import USABLE_FRACTION, Contacts, rot_z
 
 ACTION_DIM = 6
 LEARNED_ACTION_SCALE = 0.5  # a learned planner's action in [−1, 1]⁶ → contact-space action
-USABLE_FRACTION = 0.6  # central part of a face that contacts may use
 PERIMETER_REACH_FACES = 0.75  # each finger reaches ±0.75 face-lengths around its home face
 HALF_WIDTH_M = robot.CUBE_WIDTH_M / 2
 # Heading of each finger's base seen from the arena centre [rad] (finger 0, 120, 240).

@@ -90,7 +90,6 @@ class SkillConfig:
     squeeze_depth_m: float = 0.004  # contact target this far inside the face
     unopposed_squeeze_depth_m: float = 0.001  # … for a finger nothing presses against
     lone_on_hinge: bool = False  # that finger presses through the pair's hinge (``hinge``)
-    contact_band_m: float = 0.6 * robot.CUBE_WIDTH_M / 2  # contact heights stay within ±this
     approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
     grasp_s: float = 0.3
     release_s: float = 0.5
@@ -348,7 +347,7 @@ class GraspAndCarry:
         goal = self.trajectories[i].active_goal(t)
         contacts = self.choose_contacts(i, CubeView(t, cube_pos, yaw, goal))
         if cfg.lone_on_hinge:
-            contacts = onto_hinge(contacts, cfg.contact_band_m)
+            contacts = onto_hinge(contacts)
         world_from_cube = rot_z(yaw)  # the working frame: yaw reduced modulo 90°
         points, outward = contacts.in_world(cube_pos, world_from_cube)
         depth_m = np.where(unopposed(-outward), cfg.unopposed_squeeze_depth_m, cfg.squeeze_depth_m)

@@ -5,8 +5,8 @@ Two opposed contacts hold the cube like a hinge: about the line through them (th
 resists a turn. If the third (lone) finger's normal force ``N`` misses the hinge by a
 lever ``h``, it turns the cube with a torque ``N h`` that only gravity and friction
 oppose; over a two-minute carry the cube then creeps round in the grasp until a contact
-reaches an edge and the cube falls. (Traced on nominal MuJoCo and PyBullet episodes:
-the cube turned 20–90° in the grasp before the late drops.)
+reaches an edge and the cube falls (traced on nominal MuJoCo and PyBullet episodes; see
+docs/robustness.md).
 
 ``onto_hinge`` moves the lone finger's contact up or down its face, so that the line of
 its normal force meets the hinge, ``c + s n + Δz e_z = p_a + λ (p_b − p_a)``, solved for
@@ -18,14 +18,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from trifinger_hrl import robot
 from trifinger_hrl.control.grasp_qp import unopposed
-from trifinger_hrl.geometry import Contacts
+from trifinger_hrl.geometry import USABLE_FRACTION, Contacts
 
 _E_Z = np.array([0.0, 0.0, 1.0])
 _MIN_DETERMINANT = 1e-3  # the normal, e_z and the hinge nearly coplanar: leave it
+USABLE_HEIGHT_M = USABLE_FRACTION * robot.CUBE_WIDTH_M / 2  # the planner's band of heights
 
 
-def onto_hinge(contacts: Contacts, band_m: float) -> Contacts:
+def onto_hinge(contacts: Contacts, band_m: float = USABLE_HEIGHT_M) -> Contacts:
     """``contacts`` with the lone finger's height [m] on the pair's hinge, kept within
     ``±band_m`` of the face centre; unchanged unless exactly one finger is unopposed."""
     inward = -contacts.normals_cube
