@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate train train-mujoco ablation robustness standin lint clean
+.PHONY: venv demo test eval bench calibrate train train-mujoco ablation sweep robustness standin lint clean
 
 venv: $(STAMP)
 
@@ -48,6 +48,12 @@ train-mujoco: venv
 
 ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
+
+# The variants × 3 training seeds on MuJoCo, with bootstrap intervals (docs/parallel.md);
+# about 11 core-hours, so meant for a bigger machine or a Ray cluster (RAY_ADDRESS);
+# re-running resumes.
+sweep: venv
+	$(BIN)/trifinger-hrl sweep --out sweep
 
 # Score over cube mass × cube friction × tracking noise on MuJoCo (36 cells × 3 episodes);
 # re-running resumes from the episodes already in robustness/cells/.

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cli_helpers import alive, descendants, ray_workers
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.planner.batch_collect import (
     EpisodeDraw,
@@ -110,14 +111,13 @@ def _round(n_steps: int, train, evaluate=(), actor=None) -> tuple[RoundRunner, l
     config = PlannerEnvConfig(n_steps=n_steps, backend="mujoco")
     plan = RoundPlan(train, evaluate, actor, _zero_actor(), noise_seed=(0,))
     runner = RoundRunner(config, plan, ClosedFormKinematics())
-    exchanged = []
-
-    def exchange(segment):
+    segments = runner.segments(10_000)
+    segment = next(segments)
+    exchanged = [(runner.loop.k, segment)]  # the tick of each hand-over
+    while not segment.final:
+        segment = segments.send(actor)
         exchanged.append((runner.loop.k, segment))
-        return actor
-
-    final = runner.run(10_000, exchange)
-    return runner, [*exchanged, (runner.loop.k, final)]
+    return runner, exchanged
 
 
 @pytest.mark.slow
@@ -186,29 +186,6 @@ def _buffer_size(out: Path) -> int:
         return pickle.load(handle).size()
 
 
-def _children(pid: int) -> list[int]:
-    """Ids of the worker processes whose parent is ``pid`` (Linux ``/proc``; not
-    multiprocessing's resource tracker)."""
-    children = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            command = (stat.parent / "cmdline").read_bytes()
-        except OSError:
-            continue
-        if int(fields[1]) == pid and b"spawn_main" in command:
-            children.append(int(stat.parent.name))
-    return children
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.slow
 def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory):
     out = tmp_path / "run"
@@ -218,14 +195,15 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
         assert proc.poll() is None, proc.communicate()[1]
         assert time.monotonic() < deadline, "training made no progress"
         time.sleep(0.2)
-    workers = _children(proc.pid)
+    workers = ray_workers(proc.pid, "RoundWorker")
     assert len(workers) == 2
+    below = descendants(proc.pid)  # the two workers and Ray's own processes
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    killed_at = time.monotonic()
     killed = _state(out)
-    deadline = time.monotonic() + 60  # the orphaned workers exit at their next stop
-    while any(_alive(pid) for pid in workers):
-        assert time.monotonic() < deadline, "the workers outlived the trainer"
+    while any(alive(pid) for pid in workers):  # they share the trainer's fate
+        assert time.monotonic() < killed_at + 60, "the workers outlived the trainer"
         time.sleep(0.2)
     assert killed["episodes"] == 3 * killed["rounds"] and killed["steps"] >= killed["episodes"]
     assert _buffer_size(out) == killed["steps"]  # each round whole, nothing of it lost
@@ -262,6 +240,10 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     actor = load_policy(f"sac:{out / 'best_model.npz'}").planner
     observation = np.zeros(OBS_DIM, np.float32)
     assert np.max(np.abs(actor(observation) - policy.planner(observation))) < 1e-5
+    # Ray's agents notice their raylet's end at their next check (about a minute here)
+    while any(alive(pid) for pid in below):
+        assert time.monotonic() < killed_at + 300, "Ray's processes outlived the trainer"
+        time.sleep(1)
 
 
 def test_a_resumed_log_keeps_the_columns_it_was_started_with(tmp_path):

@@ -1,5 +1,5 @@
-"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, drops, ablation, capacity, train,
-export-actor, replay, run, plot-log, bench, calibrate, figures.
+"""``trifinger-hrl``: demo, evaluate, robustness, arena-map, drops, ablation, sweep, capacity,
+train, export-actor, replay, run, plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -8,6 +8,7 @@ code 2, before any episode starts or any file is written.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 from trifinger_hrl import robot
 from trifinger_hrl.evaluation.tick_log import InvalidLogError
 from trifinger_hrl.extras import missing_extra_message
+from trifinger_hrl.parallel import ClusterError
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
@@ -40,6 +42,7 @@ _USER_ERRORS = (
     PlatformUnavailableError,
     UnknownBackendError,
     InvalidLogError,
+    ClusterError,
 )
 
 
@@ -124,6 +127,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         settings=settings,
         dynamics=args.dynamics,
         backend=args.backend,
+        address=args.address,
     )
     s = report.summary
     print(f"episodes: {s.n}  workers: {report.workers}  wall: {report.wall_s:.0f} s")
@@ -205,7 +209,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     cells = len(grid.cells())
     print(f"robustness: {cells} cells × {grid.n} trajectories, policy '{grid.policy}', "
           f"{grid.backend}, {grid.n_steps} steps")  # fmt: skip
-    report = run_robustness(grid, args.out, workers=args.workers, resume=not args.fresh)
+    report = run_robustness(
+        grid, args.out, workers=args.workers, resume=not args.fresh, address=args.address
+    )
     worst = min(report.cells, key=lambda c: c.mean_score)
     print(f"episodes: {cells * grid.n} ({report.reused_episodes} reused)  "
           f"workers: {report.workers}  wall: {report.wall_s:.0f} s")  # fmt: skip
@@ -266,6 +272,40 @@ def _train_run_variant(label: str, folder: str):
     return Variant(label, f"sac:{model}", folder_path / "episodes.csv")
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.sweep import SweepError, SweepPlan, run_sweep
+
+    try:
+        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
+    except ValueError:
+        raise CliInputError(
+            f"--seeds must be comma-separated integers, got {args.seeds!r}"
+        ) from None
+    try:
+        plan = SweepPlan(
+            variants=tuple(v.strip() for v in args.variants.split(",") if v.strip()),
+            seeds=seeds,
+            episodes=args.episodes,
+            envs=args.envs,
+            episode_s=args.episode_s,
+            gradient_steps=args.gradient_steps,
+            learning_starts=args.learning_starts,
+            batch_size=args.batch_size,
+            eval_n=args.eval_n,
+            eval_seed=args.eval_seed,
+            eval_steps=args.eval_steps,
+        )
+        command = "trifinger-hrl " + " ".join(sys.argv[1:])
+        report = run_sweep(plan, args.out, command, args.workers, args.address)
+    except SweepError as err:
+        raise CliInputError(str(err)) from None
+    out = Path(args.out)
+    print((out / "sweep.md").read_text())
+    print(f"trials: {len(report.trials)}  wall: {report.wall_s:.0f} s")
+    print(f"written: {out / 'sweep.md'}, sweep.json, sweep.png")
+    return 0
+
+
 def cmd_ablation(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.ablation import ablation_markdown, run_ablation, shipped_variants
 
@@ -278,7 +318,13 @@ def cmd_ablation(args: argparse.Namespace) -> int:
     for variant in variants:
         load_policy(variant.policy)  # fail fast on a bad model
     rows = run_ablation(
-        trajectories, Path(args.out), variants, args.workers, replay, n_steps=args.steps
+        trajectories,
+        Path(args.out),
+        variants,
+        args.workers,
+        replay,
+        n_steps=args.steps,
+        address=args.address,
     )
     print(ablation_markdown(rows))
     print(f"written: {Path(args.out) / 'ablation.md'}, ablation.json, ablation.png")
@@ -371,6 +417,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.ticks < 100:
         raise CliInputError(f"--ticks must be at least 100, got {args.ticks}")
+    if args.engine:
+        from trifinger_hrl.evaluation.engine_bench import bench_engine
+        from trifinger_hrl.parallel import local_workers
+
+        print(bench_engine(local_workers(args.workers, os.cpu_count() or 1)).table())
+        return 0
     load_policy(args.policy)
     if args.batch is not None:
         from trifinger_hrl.evaluation.bench import TURN_TICKS, bench_batch
@@ -510,6 +562,22 @@ def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> No
             )
 
 
+def _add_parallel_options(parser: argparse.ArgumentParser) -> None:
+    """Where the episodes run: Ray on this machine, or on a cluster (``parallel``)."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel episodes on this machine (default: all cores; 1: in this process)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        metavar="HOST:PORT",
+        help="run on this Ray cluster (default: $RAY_ADDRESS, else Ray on this machine)",
+    )
+
+
 def _add_protocol_options(parser: argparse.ArgumentParser, out_default: str) -> None:
     """The episode-set flags of ``evaluate`` and ``ablation`` (read by
     ``_trajectories_and_replay``)."""
@@ -517,7 +585,7 @@ def _add_protocol_options(parser: argparse.ArgumentParser, out_default: str) -> 
     source.add_argument("--trajectories", metavar="FILE", help="JSON: one trajectory or a list")
     source.add_argument("--n", type=int, default=10, help="number of seeded trajectories")
     parser.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    _add_parallel_options(parser)
     parser.add_argument(
         "--out", default=out_default, help=f"output folder (default {out_default}/)"
     )
@@ -594,7 +662,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rb.add_argument("--n", type=int, default=3, help="seeded trajectories per cell (default 3)")
     rb.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
-    rb.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    _add_parallel_options(rb)
     rb.add_argument("--out", default="robustness", help="output folder (default robustness/)")
     rb.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
     rb.add_argument(
@@ -644,6 +712,58 @@ def build_parser() -> argparse.ArgumentParser:
     ab.add_argument("--tp-cp-dr", metavar="DIR", help="train output to use instead of sac")
     ab.set_defaults(func=cmd_ablation)
 
+    sw = sub.add_parser(
+        "sweep", help="variants × training seeds on MuJoCo, with bootstrap intervals (Ray)"
+    )
+    sw.add_argument(
+        "--variants",
+        default="TP,TP+CP,TP+CP+DR,TP+CP+DR-map",
+        help="comma-separated, TP included (default %(default)s)",
+    )
+    sw.add_argument("--seeds", default="1,2,3", help="training seeds (default %(default)s)")
+    sw.add_argument(
+        "--episodes",
+        type=int,
+        default=300,
+        help="training episodes per trial (default %(default)s)",
+    )
+    sw.add_argument(
+        "--envs", type=int, default=100, help="training episodes per round (default %(default)s)"
+    )
+    sw.add_argument(
+        "--episode-s", type=float, default=120.0, help="training episode [s] (default %(default)s)"
+    )
+    sw.add_argument(
+        "--gradient-steps",
+        type=int,
+        default=2,
+        help="SAC updates per decision (default %(default)s)",
+    )
+    sw.add_argument(
+        "--learning-starts",
+        type=int,
+        default=30,
+        help="decisions before updates (default %(default)s)",
+    )
+    sw.add_argument(
+        "--batch-size", type=int, default=128, help="SAC minibatch (default %(default)s)"
+    )
+    sw.add_argument(
+        "--eval-n", type=int, default=30, help="held-back trajectories (default %(default)s)"
+    )
+    sw.add_argument(
+        "--eval-seed", type=int, default=5000, help="their first seed (default %(default)s)"
+    )
+    sw.add_argument(
+        "--eval-steps",
+        type=int,
+        default=robot.EPISODE_STEPS,
+        help="evaluation episode length (default %(default)s)",
+    )
+    _add_parallel_options(sw)
+    sw.add_argument("--out", default="sweep", help="output folder (default sweep/); resumes")
+    sw.set_defaults(func=cmd_sweep)
+
     rp = sub.add_parser("replay", help="re-score an action log with the official replay")
     rp.add_argument("log", help="action log written by store_action_log")
     rp.add_argument("trajectory", help="trajectory: JSON string or file")
@@ -682,6 +802,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         help="N MuJoCo episodes in lockstep: cost per env-step beside mj_step alone",
+    )
+    bench.add_argument(
+        "--engine",
+        action="store_true",
+        help="start, first tasks and stop of Ray on this machine, beside a process pool",
+    )
+    bench.add_argument(
+        "--workers", type=int, default=None, help="with --engine: workers (default: all cores)"
     )
     bench.set_defaults(func=cmd_bench)
 

@@ -5,6 +5,7 @@
     sim    trifinger_simulation, PyBullet, MuJoCo
     train  torch, stable-baselines3, gymnasium, tensorboard
     viz    matplotlib, imageio, pillow
+    ray    Ray, the engine for parallel episodes (``parallel``)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ EXTRA_OF_MODULE = {
     "imageio": "viz",
     "imageio_ffmpeg": "viz",
     "PIL": "viz",
+    "ray": "ray",
 }
 
 

@@ -26,6 +26,7 @@ from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary
+from trifinger_hrl.parallel import local_workers, shared_session
 from trifinger_hrl.task import Trajectory
 
 
@@ -74,47 +75,54 @@ def run_ablation(
     workers: int | None = None,
     replay: bool = True,
     n_steps: int | None = None,
+    address: str | None = None,
 ) -> list[AblationRow]:
     variants = variants or shipped_variants()
     out_dir = Path(out_dir)
+    steps = robot.EPISODE_STEPS if n_steps is None else n_steps
     rows = []
-    for variant in variants:
-        training = None
-        if variant.training_log is not None and variant.training_log.is_file():
-            log = read_training_log(variant.training_log)
-            training = Summary.of(list(log["paper_reward"][-10:]))
-        for dynamics in DYNAMICS:
-            folder = out_dir / f"{variant.label}_{dynamics}"
-            replayed = replay and replay_applies(dynamics, "pybullet")
-            steps = robot.EPISODE_STEPS if n_steps is None else n_steps
-            episodes = _finished_run(
-                folder, variant.policy, dynamics, trajectories, steps, replayed
-            )
-            if episodes is not None:
-                print(f"== {variant.label}, {dynamics}: reusing {folder / 'report.json'}")
-                verified = None if not replayed else all(e["replay_verified"] for e in episodes)
-            else:
-                print(f"== {variant.label} ({variant.policy}), {dynamics} dynamics", flush=True)
-                report = evaluate(
-                    variant.policy, trajectories, folder, workers=workers, replay=replay,
-                    n_steps=steps, dynamics=dynamics,
-                )  # fmt: skip
-                episodes = [asdict(e) for e in report.episodes]
-                verified = report.all_replays_verified
-            rows.append(
-                AblationRow(
-                    variant=variant.label,
-                    policy=variant.policy,
-                    dynamics=dynamics,
-                    score=Summary.of([e["score"] for e in episodes]),
-                    paper_reward=Summary.of([e["paper_reward"] for e in episodes]),
-                    drops_per_episode=float(np.mean([e["drops"] for e in episodes])),
-                    replay_verified=verified,
-                    training_paper_reward=training,
+    # one Ray session for all six runs (it would otherwise start once per run)
+    with shared_session(local_workers(workers, len(trajectories)), address):
+        for variant in variants:
+            training = None
+            if variant.training_log is not None and variant.training_log.is_file():
+                log = read_training_log(variant.training_log)
+                training = Summary.of(list(log["paper_reward"][-10:]))
+            for dynamics in DYNAMICS:
+                folder = out_dir / f"{variant.label}_{dynamics}"
+                episodes, verified = _run(
+                    variant, dynamics, trajectories, folder, workers, replay, steps, address
                 )
-            )
+                rows.append(
+                    AblationRow(
+                        variant=variant.label,
+                        policy=variant.policy,
+                        dynamics=dynamics,
+                        score=Summary.of([e["score"] for e in episodes]),
+                        paper_reward=Summary.of([e["paper_reward"] for e in episodes]),
+                        drops_per_episode=float(np.mean([e["drops"] for e in episodes])),
+                        replay_verified=verified,
+                        training_paper_reward=training,
+                    )
+                )
     write_ablation(rows, variants, out_dir)
     return rows
+
+
+def _run(variant, dynamics, trajectories, folder, workers, replay, steps, address):
+    """One variant's episodes (as dicts) on one dynamics, and whether all replays
+    verified; an earlier identical run in ``folder`` is reused."""
+    replayed = replay and replay_applies(dynamics, "pybullet")
+    episodes = _finished_run(folder, variant.policy, dynamics, trajectories, steps, replayed)
+    if episodes is not None:
+        print(f"== {variant.label}, {dynamics}: reusing {folder / 'report.json'}")
+        return episodes, None if not replayed else all(e["replay_verified"] for e in episodes)
+    print(f"== {variant.label} ({variant.policy}), {dynamics} dynamics", flush=True)
+    report = evaluate(
+        variant.policy, trajectories, folder, workers=workers, replay=replay,
+        n_steps=steps, dynamics=dynamics, address=address,
+    )  # fmt: skip
+    return [asdict(e) for e in report.episodes], report.all_replays_verified
 
 
 def _finished_run(folder, policy, dynamics, trajectories, n_steps, replayed) -> list | None:

@@ -1,19 +1,16 @@
-"""The official protocol over many trajectories, in parallel processes.
+"""The official protocol over many trajectories, in parallel (Ray tasks).
 
 Each worker runs one 120 000-step episode, stores the platform's action log,
 draws the tracking plot and, unless skipped, re-scores the log with the official
-``replay_action_log``. ``run_jobs`` is the process pool; ``evaluate`` and the
-robustness grid (``robustness.py``) both feed it ``EpisodeJob``s.
+``replay_action_log``. ``run_jobs`` hands them to Ray (``parallel``); ``evaluate``, the
+ablation and the robustness grid (``robustness.py``) all feed it ``EpisodeJob``s.
 """
 
 from __future__ import annotations
 
 import gc
-import multiprocessing
-import os
 import time
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +24,7 @@ from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
+from trifinger_hrl.parallel import check_cluster, local_workers, run_tasks
 from trifinger_hrl.planner.policies import batchable, load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import check_backend, make_platform
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
@@ -79,7 +77,7 @@ def make_episode_platform(
 
 
 def run_job(job: EpisodeJob) -> EpisodeReport:
-    """One episode, its log, its plot and its replay (runs in a worker process)."""
+    """One episode, its log, its plot and its replay (one Ray task)."""
     trajectory = parse_trajectory_json(job.trajectory_json)
     log_path = Path(job.out_dir) / f"action_log_{job.index:02d}.p"
     platform = make_episode_platform(job.dynamics, job.seed, job.backend, job.keep_action_log)
@@ -99,7 +97,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
 
 
 def run_batch_job(jobs: tuple[EpisodeJob, ...]) -> list[EpisodeReport]:
-    """MuJoCo episodes of one policy in lockstep (``run_batch``), in one worker process.
+    """MuJoCo episodes of one policy in lockstep (``run_batch``), in one Ray task.
 
     The batched platform keeps no action log (the official replay re-simulates on
     PyBullet, so it could not check one anyway).
@@ -175,56 +173,37 @@ def batches(jobs: Sequence[EpisodeJob], workers: int) -> list[tuple[EpisodeJob, 
 
 
 def run_jobs(
-    jobs: Sequence[EpisodeJob], workers: int, progress: bool = True, done_before: int = 0
+    jobs: Sequence[EpisodeJob],
+    workers: int,
+    progress: bool = True,
+    done_before: int = 0,
+    address: str | None = None,
 ) -> Iterator[tuple[EpisodeJob, EpisodeReport]]:
-    """Run ``jobs`` in one pool of ``workers`` processes; yield ``(job, report)`` as each ends.
+    """Run ``jobs`` as Ray tasks (``parallel.run_tasks``: ``workers`` local CPUs, or the
+    cluster at ``address``); yield ``(job, report)`` as each ends.
 
     MuJoCo episodes run in lockstep batches (``batches``), one batch per task; the
     others one per task. The progress bar counts ``done_before`` episodes (finished
-    earlier) as done. On an exception (Ctrl-C included) the pool stops at once: no
-    queued task starts.
+    earlier) as done. On an exception (Ctrl-C included) every task stops at once.
     """
-    if not jobs:
-        return
+    check_cluster(address)
     grouped = batches(jobs, workers)
     in_batches = {id(job) for chunk in grouped for job in chunk}
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=max(1, workers), mp_context=context)
-    try:
-        futures = {pool.submit(run_batch_job, chunk): chunk for chunk in grouped}
-        for job in jobs:
-            if id(job) not in in_batches:
-                futures[pool.submit(run_job, job)] = (job,)
-        bar = tqdm(
-            total=done_before + len(jobs),
-            initial=done_before,
-            unit="episode",
-            disable=not progress,
-        )
-        for future in as_completed(futures):
-            reports = future.result()
-            reports = reports if isinstance(reports, list) else [reports]
-            bar.update(len(reports))
-            bar.set_postfix(last_score=f"{reports[-1].score:.0f}")
-            yield from zip(futures[future], reports, strict=True)
-        bar.close()
-    except BaseException:
-        _stop(pool)
-        raise
-    pool.shutdown()
+    tasks = [(chunk, True) for chunk in grouped]
+    tasks += [((job,), False) for job in jobs if id(job) not in in_batches]
+    bar = tqdm(
+        total=done_before + len(jobs), initial=done_before, unit="episode", disable=not progress
+    )
+    for i, reports in run_tasks(_run_task, tasks, workers, address):
+        bar.update(len(reports))
+        bar.set_postfix(last_score=f"{reports[-1].score:.0f}")
+        yield from zip(tasks[i][0], reports, strict=True)
+    bar.close()
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Cancel the queued episodes and end the running ones (their results are lost).
-
-    ``cancel_futures`` alone leaves the episodes already handed to the workers running
-    after Ctrl-C; ending the workers needs the pool's process table, read before
-    ``shutdown`` clears it.
-    """
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
+def _run_task(jobs: tuple[EpisodeJob, ...], batched: bool) -> list[EpisodeReport]:
+    """One task: a lockstep batch of jobs, or a single job."""
+    return run_batch_job(jobs) if batched else [run_job(jobs[0])]
 
 
 def seeded_trajectories(n: int, seed: int) -> list[tuple[int, Trajectory]]:
@@ -243,12 +222,13 @@ def evaluate(
     settings: tuple[str, ...] = (),
     dynamics: str = "nominal",
     backend: str = "pybullet",
+    address: str | None = None,
 ) -> EvaluationReport:
     """Run every trajectory, write ``report.json``/``report.md`` and return the report.
 
     ``dynamics="perturbed"`` and ``backend="mujoco"`` skip the replay: the official
     replay re-simulates on PyBullet with nominal dynamics, so it cannot reproduce
-    those runs.
+    those runs. ``address``: a Ray cluster to run on (``parallel``).
     """
     if dynamics not in DYNAMICS:
         raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
@@ -257,7 +237,7 @@ def evaluate(
     load_policy(policy, settings)  # fail fast on bad input, before any process starts
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(trajectories)))
+    workers = local_workers(workers, len(trajectories))
     jobs = [
         EpisodeJob(
             i,
@@ -274,7 +254,7 @@ def evaluate(
         for i, (seed, traj) in enumerate(trajectories)
     ]
     start = time.perf_counter()
-    reports = [report for _, report in run_jobs(jobs, workers, progress)]
+    reports = [report for _, report in run_jobs(jobs, workers, progress, address=address)]
     reports.sort(key=lambda r: r.index)
     verified = None if not replay else all(r.replay_verified for r in reports)
     name = (

@@ -5,7 +5,7 @@ scale, cube friction 1.0 × the friction scale, fingertip friction nominal, no
 joint damping, no command latency, camera delay 90 steps, and Gaussian tracking
 noise ``N(0, σ²)`` per axis added (unclipped) to the cube position of each
 camera frame. Each cell runs the same N official trajectories (seeds S … S+N−1),
-all cells' episodes in one process pool (``evaluate.run_jobs``). No official
+all cells' episodes as one set of Ray tasks (``evaluate.run_jobs``). No official
 replay: it re-simulates nominal PyBullet, so it cannot reproduce perturbed runs.
 
 Writes ``robustness.json``, ``robustness.md`` and the heat maps ``robustness.png``.
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_trajectories
 from trifinger_hrl.evaluation.paired import standard_error
 from trifinger_hrl.evaluation.report import EpisodeReport
+from trifinger_hrl.parallel import local_workers
 from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import SIMULATORS
 from trifinger_hrl.platform.randomized import (
@@ -305,6 +305,7 @@ def run_robustness(
     workers: int | None = None,
     progress: bool = True,
     resume: bool = True,
+    address: str | None = None,
 ) -> RobustnessReport:
     """Run every cell's episodes (reusing finished ones if ``resume``) and write the outputs."""
     load_policy(grid.policy, grid.settings)  # fail fast, before any process starts
@@ -323,10 +324,12 @@ def run_robustness(
     reused = len(jobs) - len(todo)
     if reused and progress:
         print(f"reusing {reused} finished episodes from {out_dir / 'cells'} (--fresh: run all)")
-    workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(todo))))
+    workers = local_workers(workers, len(todo))
     cell_of = {job: cell for cell, job in todo}
     start = time.perf_counter()
-    for job, report in run_jobs([job for _, job in todo], workers, progress, done_before=reused):
+    for job, report in run_jobs(
+        [job for _, job in todo], workers, progress, done_before=reused, address=address
+    ):
         _store(job, report)
         reports[cell_of[job]].append(report)
     result = RobustnessReport(

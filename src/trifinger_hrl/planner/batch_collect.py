@@ -22,8 +22,6 @@ episodes of the round's frozen deterministic actor, whose transitions are not ke
 
 from __future__ import annotations
 
-import os
-import signal
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -151,22 +149,20 @@ class RoundRunner:
         self.return_sum = np.zeros(self.n_train)
         self.closed = Transitions()
 
-    def run(self, sync_ticks: int, exchange, on_stop=None) -> Segment:
-        """The whole round; ``exchange(segment)`` hands over each segment and returns
-        the actor to sample from next; ``on_stop()`` is called whenever the loop stops (at
-        decisions and hand-overs). Returns the final segment (not exchanged)."""
+    def segments(self, sync_ticks: int):
+        """The whole round, as a generator: it yields the segment of each hand-over and
+        receives (``send``) the actor to sample from next; the last segment is final."""
         loop, policy = self.loop, self.policy
         self._choose(self._close_due(self.platform.camera_observation(0)))
         while True:
             next_sync = (loop.k // sync_ticks + 1) * sync_ticks
             loop.run(stop_k=next_sync, stop_after_tick=lambda: policy.decisions_due.any())
-            if on_stop is not None:
-                on_stop()
             if loop.done:
-                return self._final_segment()
+                yield self._final_segment()
+                return
             observations = self._close_due(loop.camera)
             if loop.k % sync_ticks == 0:
-                self.actor = exchange(Segment(self._take_closed(), final=False))
+                self.actor = yield Segment(self._take_closed(), final=False)
             self._choose(observations)
 
     def _close_due(self, camera) -> dict[int, np.ndarray]:
@@ -248,31 +244,20 @@ class RoundRunner:
         )
 
 
-def worker_main(connection, config: PlannerEnvConfig, sync_ticks: int) -> None:
-    """A worker process: serves rounds until the trainer closes the pipe or says stop.
+class RoundWorker:
+    """One worker's share of every round, where the trainer's engine runs it (a Ray
+    actor, or the trainer's own process for one worker): ``start`` a round's plan, then
+    ``advance`` with each new actor; both return the segment up to the next hand-over."""
 
-    Ctrl-C is the trainer's to handle (it keeps the last complete checkpoint), so the
-    worker ignores SIGINT. It exits when the pipe closes, and at its next stop once
-    the trainer is gone (killed: its parent process changes).
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    kinematics = ClosedFormKinematics()
-    trainer = os.getppid()
+    def __init__(self, config: PlannerEnvConfig, sync_ticks: int) -> None:
+        self.config, self.sync_ticks = config, sync_ticks
+        self.kinematics = ClosedFormKinematics()
+        self._round = None
 
-    def exit_if_orphaned() -> None:
-        if os.getppid() != trainer:
-            raise SystemExit(0)
+    def start(self, plan: RoundPlan) -> Segment:
+        runner = RoundRunner(self.config, plan, self.kinematics)
+        self._round = runner.segments(self.sync_ticks)
+        return next(self._round)
 
-    def exchange(segment: Segment):
-        connection.send(segment)
-        return connection.recv()
-
-    try:
-        while True:
-            plan = connection.recv()
-            if plan is None:
-                return
-            runner = RoundRunner(config, plan, kinematics)
-            connection.send(runner.run(sync_ticks, exchange, exit_if_orphaned))
-    except (EOFError, BrokenPipeError, ConnectionResetError):
-        return
+    def advance(self, actor: GaussianActor | None) -> Segment:
+        return self._round.send(actor)

@@ -1,7 +1,7 @@
 """``trifinger-hrl train --backend mujoco``: SAC over lockstep batches of MuJoCo episodes.
 
 Training runs in *rounds*. A round is ``--envs`` official episodes run together,
-split over ``--workers`` processes (``batch_collect``: each a ``BatchLoop`` over a
+split over ``--workers`` Ray actors (``batch_collect``: each a ``BatchLoop`` over a
 ``BatchedMujocoPlatform``), plus one row per ``--eval-seeds`` seed that follows the
 round's frozen deterministic actor. Every 10 s of simulated time the workers hand over
 the decisions closed so far; this process adds them to SAC's replay buffer, makes
@@ -24,21 +24,22 @@ episodes an uninterrupted one would.
 from __future__ import annotations
 
 import io
-import multiprocessing
 import os
 import time
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from trifinger_hrl.parallel import ActorGroup, actor_group
 from trifinger_hrl.planner.batch_collect import (
     EpisodeDraw,
     GaussianActor,
     RoundPlan,
+    RoundWorker,
     Segment,
-    worker_main,
 )
 from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
 from trifinger_hrl.planner.train_options import TrainOptions
@@ -63,36 +64,6 @@ def worker_count(options: TrainOptions) -> int:
     return max(1, min(wanted, options.envs))
 
 
-class _Workers:
-    """The worker processes and their pipes."""
-
-    def __init__(self, count: int, options: TrainOptions) -> None:
-        context = multiprocessing.get_context("spawn")
-        config = options.env_config()
-        self.connections, self.processes = [], []
-        for _ in range(count):
-            parent, child = context.Pipe()
-            process = context.Process(
-                target=worker_main, args=(child, config, SYNC_TICKS), daemon=True
-            )
-            process.start()
-            child.close()
-            self.connections.append(parent)
-            self.processes.append(process)
-
-    def close(self) -> None:
-        for connection in self.connections:
-            try:
-                connection.send(None)
-            except (BrokenPipeError, OSError):
-                pass
-            connection.close()
-        for process in self.processes:
-            process.join(timeout=5)
-            if process.is_alive():
-                process.terminate()
-
-
 def _split(items: tuple, parts: int) -> list[tuple]:
     bounds = np.linspace(0, len(items), parts + 1).round().astype(int)
     return [items[bounds[w] : bounds[w + 1]] for w in range(parts)]
@@ -115,11 +86,16 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
         initial=progress(),
         unit="episode" if target else "decision",
     )
-    workers = _Workers(worker_count(options), options)
     started, wall0 = time.perf_counter(), state["wall_s"]
-    try:
+    workers = actor_group(
+        RoundWorker,
+        (options.env_config(), SYNC_TICKS),
+        worker_count(options),
+        options.address or None,
+    )
+    with workers as group, closing(bar):
         while progress() < bar.total:
-            segments, snapshot = _run_round(options, model, state, workers)
+            segments, snapshot = _run_round(options, model, state, group)
             state["wall_s"] = wall0 + time.perf_counter() - started
             train_scores = [e.score for s in segments for e in s.train_episodes]
             trained_on = state["episodes"]  # episodes behind the model the evaluation followed
@@ -139,9 +115,6 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
             checkpoint.save(model, state)
             bar.update(progress() - bar.n)
             bar.set_postfix(round=state["rounds"], mean_score=f"{np.mean(train_scores):.0f}")
-    finally:
-        bar.close()
-        workers.close()
 
 
 @dataclass(frozen=True)
@@ -153,13 +126,13 @@ class _Snapshot:
 
 
 def _run_round(
-    options: TrainOptions, model, state: dict, workers: _Workers
+    options: TrainOptions, model, state: dict, workers: ActorGroup
 ) -> tuple[list[Segment], _Snapshot]:
     """One round: plans out, then segment by segment transitions in, updates, actor out.
 
     Returns each worker's final segment and the snapshot the evaluation rows followed.
     """
-    first, n_workers = state["episodes"], len(workers.connections)
+    first, n_workers = state["episodes"], len(workers)
     draws = tuple(EpisodeDraw((options.seed, e)) for e in range(first, first + options.envs))
     eval_draws = tuple(EpisodeDraw((seed,)) for seed in options.eval_seed_list())
     saved = io.BytesIO()
@@ -167,13 +140,12 @@ def _run_round(
     snapshot = _Snapshot(saved.getvalue(), export_actor(model))
     shares = zip(_split(draws, n_workers), _split(eval_draws, n_workers), strict=True)
     actor = _acting(model, state, options)
-    for w, (connection, (train, evaluate)) in enumerate(
-        zip(workers.connections, shares, strict=True)
-    ):
-        noise_seed = (options.seed, state["rounds"], w)
-        connection.send(RoundPlan(train, evaluate, actor, snapshot.actor, noise_seed))
+    plans = [
+        (RoundPlan(train, evaluate, actor, snapshot.actor, (options.seed, state["rounds"], w)),)
+        for w, (train, evaluate) in enumerate(shares)
+    ]
+    segments: list[Segment] = workers.call("start", plans)
     while True:
-        segments: list[Segment] = [c.recv() for c in workers.connections]
         new = sum(_add(model, segment) for segment in segments)
         state["steps"] += new
         model.num_timesteps = state["steps"]
@@ -182,8 +154,7 @@ def _run_round(
         if segments[0].final:
             return segments, snapshot
         actor = _acting(model, state, options)
-        for connection in workers.connections:
-            connection.send(actor)
+        segments = workers.call("advance", [(actor,)] * n_workers)
 
 
 def _acting(model, state: dict, options: TrainOptions) -> GaussianActor | None:

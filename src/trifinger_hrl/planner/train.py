@@ -106,14 +106,15 @@ def _resumed_options(
     options_file: Path, given: TrainOptions, given_flags: frozenset[str]
 ) -> TrainOptions:
     """The run's saved options. The budget (``--steps``, ``--episodes``) comes from the new
-    command; ``--envs`` and ``--workers`` too where it gives them (``given_flags``)."""
+    command, and so does ``--address``; ``--envs`` and ``--workers`` too where it gives
+    them (``given_flags``)."""
     try:
         saved = json.loads(options_file.read_text())
         saved["out"] = Path(saved["out"])
         run = TrainOptions(**saved)
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise TrainingError(f"--resume: cannot read {options_file}: {err}") from None
-    changed = {"steps": given.steps, "episodes": given.episodes}
+    changed = {"steps": given.steps, "episodes": given.episodes, "address": given.address}
     changed |= {name: getattr(given, name) for name in ("envs", "workers") if name in given_flags}
     return dataclasses.replace(run, out=given.out, resume=True, **changed)
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from trifinger_hrl.platform.factory import SIMULATORS
-from trifinger_hrl.platform.randomized import TRAINING_RANDOMIZATION
+from trifinger_hrl.platform.randomized import RANDOMIZATIONS
 
 
 class TrainingError(RuntimeError):
@@ -23,6 +23,13 @@ class TrainOptions:
 
     out: Path = field(default=Path("runs/sac"), metadata={"help": "output folder"})
     dr: bool = field(default=True, metadata={"help": "domain randomization (TP+CP+DR)"})
+    dr_ranges: str = field(
+        default="training",
+        metadata={
+            "help": "with --dr: training (the shipped planners' ranges) or map (the "
+            "robustness map's cubes: mass ×0.6–1.8, friction ×0.5–1.0, noise σ 2 mm)"
+        },
+    )
     backend: str = field(
         default="pybullet",
         metadata={"help": "simulator of the training episodes: pybullet or mujoco"},
@@ -40,13 +47,21 @@ class TrainOptions:
         },
     )
     workers: int = field(
-        default=0, metadata={"help": "MuJoCo: worker processes (0: one per core, at most 2)"}
+        default=0, metadata={"help": "MuJoCo: Ray workers (0: one per core, at most 2)"}
+    )
+    address: str = field(
+        default="",
+        metadata={
+            "help": "MuJoCo: run the workers on this Ray cluster, HOST:PORT (default: "
+            "$RAY_ADDRESS, else Ray on this machine)"
+        },
     )
     resume: bool = field(
         default=False,
         metadata={
             "help": "continue from OUT/checkpoint with the run's options; only --steps, "
-            "--episodes (both from this command), --envs and --workers (where given) change"
+            "--episodes, --address (from this command), --envs and --workers (where "
+            "given) change"
         },
     )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
@@ -81,8 +96,10 @@ class TrainOptions:
                 raise TrainingError(f"--{name.replace('_', '-')} must be ≥ 1")
         if self.episodes < 0 or self.workers < 0:
             raise TrainingError("--episodes and --workers must be ≥ 0")
-        if self.episodes and self.backend != "mujoco" and not self.resume:  # resume: the run's
-            raise TrainingError("--episodes needs --backend mujoco (batched training)")
+        if self.backend != "mujoco" and not self.resume:  # resume: the run's backend decides
+            for name in ("episodes", "address"):
+                if getattr(self, name):
+                    raise TrainingError(f"--{name} needs --backend mujoco (batched training)")
         if not self.initial_entropy > 0.0:
             raise TrainingError("--initial-entropy must be > 0")
         if not 0.0 < self.tp_start_std <= 1.0:
@@ -91,6 +108,8 @@ class TrainOptions:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
             raise TrainingError("--episode-s must be in [1, 120]")
+        if self.dr_ranges not in RANDOMIZATIONS:
+            raise TrainingError(f"--dr-ranges must be one of {', '.join(RANDOMIZATIONS)}")
         if self.backend not in SIMULATORS:
             raise TrainingError(f"--backend must be one of {', '.join(SIMULATORS)}")
         self.eval_seed_list()  # validate
@@ -105,7 +124,7 @@ class TrainOptions:
         """The ``PlannerEnvConfig`` of the training episodes."""
         from trifinger_hrl.planner.env import PlannerEnvConfig
 
-        dynamics = TRAINING_RANDOMIZATION if self.dr else None
+        dynamics = RANDOMIZATIONS[self.dr_ranges] if self.dr else None
         return PlannerEnvConfig(
             dynamics=dynamics, n_steps=round(self.episode_s * 1000), backend=self.backend
         )

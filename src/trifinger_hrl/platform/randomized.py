@@ -97,6 +97,15 @@ NOMINAL = DynamicsRanges(
 )
 #: Training-time randomization of TP+CP+DR (the issue's list).
 TRAINING_RANDOMIZATION = DynamicsRanges()
+#: Randomization over the cubes of the robustness map (``trifinger-hrl robustness``'s
+#: default grid: mass ×0.6–1.8, cube friction ×0.5–1.0), with its middle noise σ = 2 mm.
+MAP_RANDOMIZATION = DynamicsRanges(
+    cube_mass_scale=(0.6, 1.8),
+    cube_friction_scale=(0.5, 1.0),
+    position_noise_std_m=0.002,
+)
+#: ``train --dr-ranges NAME``
+RANDOMIZATIONS = {"training": TRAINING_RANDOMIZATION, "map": MAP_RANDOMIZATION}
 #: The ablation's perturbed test dynamics: heavier or lighter, more slippery, noisier.
 PERTURBED_DYNAMICS = DynamicsRanges(
     cube_mass_scale=(0.75, 1.3),
