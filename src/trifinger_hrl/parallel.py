@@ -140,7 +140,10 @@ def ray_session(workers: int, address: str | None = None):
     Ray with ``workers`` CPUs that is stopped on exit. A session that is already
     connected (the caller's own) is used as it is, and left running."""
     if address is None:  # read when ray is first imported, and by the processes it starts
-        os.environ.setdefault(_TOKEN_MODE, "disabled")
+        # (set here, not as a runtime environment: one of those starts a second set of
+        # workers, 1.5 s more before the first task on this machine)
+        for name, value in {_TOKEN_MODE: "disabled", **THREAD_LIMITS}.items():
+            os.environ.setdefault(name, value)
     import ray
 
     if ray.is_initialized():
@@ -155,7 +158,6 @@ def ray_session(workers: int, address: str | None = None):
                 include_dashboard=False,
                 logging_level="ERROR",
                 _temp_dir=temp_dir,
-                runtime_env={"env_vars": THREAD_LIMITS},
                 # Ray runs workers at nice 15; this session is the user's own foreground
                 # work, as the episodes in this process are
                 _system_config={"worker_niceness": 0},
