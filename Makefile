@@ -50,7 +50,7 @@ ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
 
 # The variants × 3 training seeds on MuJoCo, with bootstrap intervals (docs/parallel.md);
-# about 11 core-hours, so meant for a bigger machine or a Ray cluster (RAY_ADDRESS);
+# about 17 core-hours (docs/results.md), so meant for a bigger machine or a Ray cluster;
 # re-running resumes.
 sweep: venv
 	$(BIN)/trifinger-hrl sweep --out sweep
