@@ -8,7 +8,7 @@ per worker alive between calls (batched training's workers). Where they run:
   tasks go there, and this package travels to the cluster's workers in Ray's runtime
   environment (``py_modules``): the nodes need only its dependencies.
 - Otherwise an embedded Ray starts on this machine with ``workers`` CPUs, and stops when
-  the work ends. It has no dashboard and no authentication token (``RAY_AUTH_MODE`` is
+  the work ends. It has no dashboard web page and no authentication token (``RAY_AUTH_MODE`` is
   ``disabled`` unless set otherwise), its workers run at the caller's priority (Ray's
   default is nice 15), and its session files go to a temporary folder that is deleted
   afterwards: nothing is left in the home folder or in ``/tmp/ray``.
