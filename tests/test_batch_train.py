@@ -3,6 +3,8 @@ and ``train --backend mujoco`` end to end (kill, resume, load)."""
 
 import json
 import pickle
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -198,6 +200,8 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     workers = ray_workers(proc.pid, "RoundWorker")
     assert len(workers) == 2
     below = descendants(proc.pid)  # the two workers and Ray's own processes
+    session_dirs = _session_dirs(below)
+    assert len(session_dirs) == 1
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     killed_at = time.monotonic()
@@ -244,6 +248,20 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     while any(alive(pid) for pid in below):
         assert time.monotonic() < killed_at + 300, "Ray's processes outlived the trainer"
         time.sleep(1)
+    shutil.rmtree(session_dirs.pop())  # a killed command cannot delete its session folder
+
+
+def _session_dirs(pids) -> set[str]:
+    """The embedded Ray sessions' temporary folders named on these processes' command
+    lines (``parallel.ray_session`` makes them)."""
+    found = set()
+    for pid in pids:
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        found |= set(re.findall(r"(/[^\x00= ]*/trifinger_hrl_ray_[^/\x00 ]+)", command))
+    return found
 
 
 def test_a_resumed_log_keeps_the_columns_it_was_started_with(tmp_path):
