@@ -7,14 +7,8 @@ import numpy as np
 import pytest
 
 from cli_helpers import assert_bad_input, cli
-from trifinger_hrl.evaluation.sweep import (
-    SweepError,
-    SweepPlan,
-    TrialResult,
-    bootstrap_interval,
-    run_sweep,
-    sweep_rows,
-)
+from trifinger_hrl.evaluation.sweep import TrialResult, bootstrap_interval, run_sweep, sweep_rows
+from trifinger_hrl.evaluation.sweep_plan import SweepError, SweepPlan
 
 #: two variants, one training seed, 2 episodes of 2 s, 2 held-back trajectories of 0.5 s
 TINY = SweepPlan(

@@ -8,12 +8,14 @@ code 2, before any episode starts or any file is written.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
 from pathlib import Path
 
 from trifinger_hrl import robot
+from trifinger_hrl.evaluation.sweep_plan import SweepError, SweepPlan
 from trifinger_hrl.evaluation.tick_log import InvalidLogError
 from trifinger_hrl.extras import missing_extra_message
 from trifinger_hrl.parallel import ClusterError
@@ -44,6 +46,10 @@ _USER_ERRORS = (
     InvalidLogError,
     ClusterError,
 )
+
+
+#: ``sweep`` flags that take comma-separated lists
+_LIST_FLAGS = ("variants", "seeds")
 
 
 class CliInputError(ValueError):
@@ -273,28 +279,21 @@ def _train_run_variant(label: str, folder: str):
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.sweep import SweepError, SweepPlan, run_sweep
+    from trifinger_hrl.evaluation.sweep import run_sweep
 
+    names = [f.name for f in dataclasses.fields(SweepPlan) if f.name not in _LIST_FLAGS]
+    given = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    if args.variants is not None:
+        given["variants"] = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    if args.seeds is not None:
+        try:
+            given["seeds"] = tuple(int(s) for s in args.seeds.split(",") if s.strip())
+        except ValueError:
+            raise CliInputError(
+                f"--seeds must be comma-separated integers, got {args.seeds!r}"
+            ) from None
     try:
-        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
-    except ValueError:
-        raise CliInputError(
-            f"--seeds must be comma-separated integers, got {args.seeds!r}"
-        ) from None
-    try:
-        plan = SweepPlan(
-            variants=tuple(v.strip() for v in args.variants.split(",") if v.strip()),
-            seeds=seeds,
-            episodes=args.episodes,
-            envs=args.envs,
-            episode_s=args.episode_s,
-            gradient_steps=args.gradient_steps,
-            learning_starts=args.learning_starts,
-            batch_size=args.batch_size,
-            eval_n=args.eval_n,
-            eval_seed=args.eval_seed,
-            eval_steps=args.eval_steps,
-        )
+        plan = SweepPlan(**given)  # flags left out take the dataclass defaults
         command = "trifinger-hrl " + " ".join(sys.argv[1:])
         report = run_sweep(plan, args.out, command, args.workers, args.address)
     except SweepError as err:
@@ -507,8 +506,6 @@ def _segment_margins(reports: list[str], out: Path) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    import dataclasses
-
     from trifinger_hrl.planner.train import train
 
     names = [f.name for f in dataclasses.fields(TrainOptions)]
@@ -540,12 +537,15 @@ def cmd_export_actor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_dataclass_options(parser: argparse.ArgumentParser, options_class) -> None:
-    """One flag per dataclass field: ``--name`` (``--x/--no-x`` for booleans). A flag left
-    out parses as None, so that a command can tell it from one given as the default."""
-    import dataclasses
-
+def _add_dataclass_options(
+    parser: argparse.ArgumentParser, options_class, skip: tuple[str, ...] = ()
+) -> None:
+    """One flag per dataclass field but those in ``skip``: ``--name`` (``--x/--no-x`` for
+    booleans). A flag left out parses as None, so that a command can tell it from one
+    given as the default."""
     for f in dataclasses.fields(options_class):
+        if f.name in skip:
+            continue
         flag = "--" + f.name.replace("_", "-")
         help_text = f"{f.metadata.get('help', '')} (default: {f.default})"
         if isinstance(f.default, bool):
@@ -715,51 +715,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw = sub.add_parser(
         "sweep", help="variants × training seeds on MuJoCo, with bootstrap intervals (Ray)"
     )
-    sw.add_argument(
-        "--variants",
-        default="TP,TP+CP,TP+CP+DR,TP+CP+DR-map",
-        help="comma-separated, TP included (default %(default)s)",
-    )
-    sw.add_argument("--seeds", default="1,2,3", help="training seeds (default %(default)s)")
-    sw.add_argument(
-        "--episodes",
-        type=int,
-        default=300,
-        help="training episodes per trial (default %(default)s)",
-    )
-    sw.add_argument(
-        "--envs", type=int, default=100, help="training episodes per round (default %(default)s)"
-    )
-    sw.add_argument(
-        "--episode-s", type=float, default=120.0, help="training episode [s] (default %(default)s)"
-    )
-    sw.add_argument(
-        "--gradient-steps",
-        type=int,
-        default=2,
-        help="SAC updates per decision (default %(default)s)",
-    )
-    sw.add_argument(
-        "--learning-starts",
-        type=int,
-        default=30,
-        help="decisions before updates (default %(default)s)",
-    )
-    sw.add_argument(
-        "--batch-size", type=int, default=128, help="SAC minibatch (default %(default)s)"
-    )
-    sw.add_argument(
-        "--eval-n", type=int, default=30, help="held-back trajectories (default %(default)s)"
-    )
-    sw.add_argument(
-        "--eval-seed", type=int, default=5000, help="their first seed (default %(default)s)"
-    )
-    sw.add_argument(
-        "--eval-steps",
-        type=int,
-        default=robot.EPISODE_STEPS,
-        help="evaluation episode length (default %(default)s)",
-    )
+    for name in _LIST_FLAGS:  # comma-separated lists, parsed by cmd_sweep
+        f = next(f for f in dataclasses.fields(SweepPlan) if f.name == name)
+        default = ",".join(map(str, f.default))
+        sw.add_argument(
+            f"--{name}", default=None, help=f"{f.metadata['help']} (default: {default})"
+        )
+    _add_dataclass_options(sw, SweepPlan, skip=_LIST_FLAGS)
     _add_parallel_options(sw)
     sw.add_argument("--out", default="sweep", help="output folder (default sweep/); resumes")
     sw.set_defaults(func=cmd_sweep)

@@ -25,7 +25,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
-from trifinger_hrl.evaluation.report import Summary
+from trifinger_hrl.evaluation.report import Summary, finished_episodes
 from trifinger_hrl.parallel import local_workers, shared_session
 from trifinger_hrl.task import Trajectory
 
@@ -113,7 +113,7 @@ def _run(variant, dynamics, trajectories, folder, workers, replay, steps, addres
     """One variant's episodes (as dicts) on one dynamics, and whether all replays
     verified; an earlier identical run in ``folder`` is reused."""
     replayed = replay and replay_applies(dynamics, "pybullet")
-    episodes = _finished_run(folder, variant.policy, dynamics, trajectories, steps, replayed)
+    episodes = finished_episodes(folder, variant.policy, dynamics, trajectories, steps, replayed)
     if episodes is not None:
         print(f"== {variant.label}, {dynamics}: reusing {folder / 'report.json'}")
         return episodes, None if not replayed else all(e["replay_verified"] for e in episodes)
@@ -123,26 +123,6 @@ def _run(variant, dynamics, trajectories, folder, workers, replay, steps, addres
         n_steps=steps, dynamics=dynamics, address=address,
     )  # fmt: skip
     return [asdict(e) for e in report.episodes], report.all_replays_verified
-
-
-def _finished_run(folder, policy, dynamics, trajectories, n_steps, replayed) -> list | None:
-    """The episodes of an earlier identical run in ``folder``, or None."""
-    path = Path(folder) / "report.json"
-    try:
-        report = json.loads(path.read_text())
-        episodes = report["episodes"]
-        same = (
-            report["policy"].split(" ")[0] == policy
-            and report["dynamics"] == dynamics
-            and report.get("backend", "pybullet") == "pybullet"
-            and [e["seed"] for e in episodes] == [seed for seed, _ in trajectories]
-            and None not in [seed for seed, _ in trajectories]
-            and all(e["steps"] == n_steps for e in episodes)
-            and all((e["replay_verified"] is not None) == replayed for e in episodes)
-        )
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return episodes if same else None
 
 
 def ablation_markdown(rows: list[AblationRow]) -> str:

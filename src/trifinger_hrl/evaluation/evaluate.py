@@ -186,6 +186,8 @@ def run_jobs(
     others one per task. The progress bar counts ``done_before`` episodes (finished
     earlier) as done. On an exception (Ctrl-C included) every task stops at once.
     """
+    if not jobs:
+        return
     check_cluster(address)
     grouped = batches(jobs, workers)
     in_batches = {id(job) for chunk in grouped for job in chunk}

@@ -160,3 +160,33 @@ class EvaluationReport:
             lines += ["", "## Rejected replays", ""]
             lines += [f"- episode {e.index}: {e.replay_message}" for e in failed]
         return "\n".join(lines) + "\n"
+
+
+def finished_episodes(
+    folder: str | Path,
+    policy: str,
+    dynamics: str,
+    trajectories: list,
+    n_steps: int,
+    replayed: bool,
+    backend: str = "pybullet",
+) -> list[dict] | None:
+    """The episodes (as dicts) of an earlier identical run in ``folder``'s
+    ``report.json``: the same policy, dynamics, backend, trajectory seeds (none from a
+    file), episode length and replay choice; None where there is no such run."""
+    path = Path(folder) / "report.json"
+    try:
+        report = json.loads(path.read_text())
+        episodes = report["episodes"]
+        same = (
+            report["policy"].split(" ")[0] == policy
+            and report["dynamics"] == dynamics
+            and report.get("backend", "pybullet") == backend
+            and [e["seed"] for e in episodes] == [seed for seed, _ in trajectories]
+            and None not in [seed for seed, _ in trajectories]
+            and all(e["steps"] == n_steps for e in episodes)
+            and all((e["replay_verified"] is not None) == replayed for e in episodes)
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return episodes if same else None

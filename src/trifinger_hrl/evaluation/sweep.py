@@ -30,66 +30,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, seeded_trajectories
+from trifinger_hrl.evaluation.report import finished_episodes
+from trifinger_hrl.evaluation.sweep_plan import VARIANTS, SweepError, SweepPlan, SweepVariant
 from trifinger_hrl.parallel import local_workers, run_tasks
 
 BOOTSTRAP_ROUNDS = 10_000
-
-
-@dataclass(frozen=True)
-class SweepVariant:
-    label: str
-    dr: bool | None  # None: nothing to train (TP); else train with or without DR
-    dr_ranges: str = "training"  # ``train --dr-ranges``
-
-
-VARIANTS = {
-    v.label: v
-    for v in (
-        SweepVariant("TP", None),
-        SweepVariant("TP+CP", False),
-        SweepVariant("TP+CP+DR", True, "training"),
-        SweepVariant("TP+CP+DR-map", True, "map"),
-    )
-}
-
-
-class SweepError(ValueError):
-    """A sweep plan that cannot run, or an output folder that holds another sweep."""
-
-
-@dataclass(frozen=True)
-class SweepPlan:
-    """What the sweep trains and evaluates (``plan.json`` in its folder)."""
-
-    variants: tuple[str, ...] = tuple(VARIANTS)
-    seeds: tuple[int, ...] = (1, 2, 3)  # training seeds
-    episodes: int = 300  # training episodes per trial
-    envs: int = 100  # training episodes per batched round
-    episode_s: float = 120.0  # training episode length [s]
-    gradient_steps: int = 2  # SAC updates per decision
-    learning_starts: int = 30  # decisions before the first update
-    batch_size: int = 128
-    eval_n: int = 30  # held-back trajectories, each nominal and perturbed
-    eval_seed: int = 5000  # their first seed (training draws its own, ``draw_episode``)
-    eval_steps: int = robot.EPISODE_STEPS
-
-    def __post_init__(self) -> None:
-        unknown = [v for v in self.variants if v not in VARIANTS]
-        if unknown or "TP" not in self.variants:
-            raise SweepError(
-                f"--variants must include TP (the baseline) and come from "
-                f"{', '.join(VARIANTS)}; got {', '.join(self.variants)}"
-            )
-        if not self.seeds or min(self.episodes, self.envs, self.eval_n, self.eval_steps) < 1:
-            raise SweepError("--seeds, --episodes, --envs, --eval-n and --eval-steps must be ≥ 1")
-
-    def trials(self) -> list[tuple[str, int | None]]:
-        """``(variant, training seed)``; TP once, with no seed."""
-        trained = [v for v in self.variants if VARIANTS[v].dr is not None]
-        return [("TP", None)] + [(v, s) for v in trained for s in self.seeds]
 
 
 @dataclass(frozen=True)
@@ -164,7 +111,10 @@ def run_trial(plan: SweepPlan, variant: str, seed: int | None, out_dir: str) -> 
         trajectories = seeded_trajectories(plan.eval_n, plan.eval_seed)
         scores, drops = {}, {}
         for dynamics in DYNAMICS:
-            episodes = _finished_evaluation(folder / f"eval_{dynamics}", policy, plan)
+            episodes = finished_episodes(
+                folder / f"eval_{dynamics}", policy, dynamics, trajectories, plan.eval_steps,
+                replayed=False, backend="mujoco",
+            )  # fmt: skip
             if episodes is None:
                 report = evaluate(
                     policy, trajectories, folder / f"eval_{dynamics}", workers=1,
@@ -199,20 +149,6 @@ def _trained_policy(plan: SweepPlan, variant: SweepVariant, seed, folder: Path):
         )  # fmt: skip
         train(options)
     return f"sac:{run / 'best_model.zip'}", time.perf_counter() - start
-
-
-def _finished_evaluation(folder: Path, policy: str, plan: SweepPlan) -> list | None:
-    """The episodes of an earlier evaluation of this policy on the plan's trajectories."""
-    try:
-        report = json.loads((folder / "report.json").read_text())
-        episodes = report["episodes"]
-        same = report["policy"].split(" ")[0] == policy and [e["seed"] for e in episodes] == [
-            plan.eval_seed + i for i in range(plan.eval_n)
-        ]
-        same = same and all(e["steps"] == plan.eval_steps for e in episodes)
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return episodes if same else None
 
 
 def run_sweep(
