@@ -102,9 +102,9 @@ def test_a_tp_start_proposes_tps_contacts_and_still_learns():
     for o in observations[:8]:
         a = np.random.default_rng(2).uniform(-1, 1, (1, 6)).astype(np.float32)
         model.replay_buffer.add(o[None], o[None], a, np.array([1.0]), np.array([0.0]), [{}])
-    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.logger import Logger
 
-    model.set_logger(configure(None, []))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # configure(None) makes /tmp/SB3-*
     model.train(gradient_steps=1, batch_size=4)
     assert np.abs(export_actor(model)(observations)).max() > 0.0
 
