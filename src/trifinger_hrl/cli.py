@@ -281,8 +281,7 @@ def _train_run_variant(label: str, folder: str):
 def cmd_sweep(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.sweep import run_sweep
 
-    names = [f.name for f in dataclasses.fields(SweepPlan) if f.name not in _LIST_FLAGS]
-    given = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    given = _given_options(args, SweepPlan, skip=_LIST_FLAGS)
     if args.variants is not None:
         given["variants"] = tuple(v.strip() for v in args.variants.split(",") if v.strip())
     if args.seeds is not None:
@@ -508,8 +507,7 @@ def _segment_margins(reports: list[str], out: Path) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from trifinger_hrl.planner.train import train
 
-    names = [f.name for f in dataclasses.fields(TrainOptions)]
-    given = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    given = _given_options(args, TrainOptions)
     options = TrainOptions(**given)  # flags left out take the dataclass defaults
     best = train(options, given_flags=frozenset(given))
     print(f"best model: {best}")
@@ -535,6 +533,12 @@ def cmd_export_actor(args: argparse.Namespace) -> int:
     print(f"actor: {actor.observation_dim} → {widths} ({actor.activation}) → {actor.action_dim}")
     print(f"written: {out} ({out.stat().st_size / 1000:.1f} kB)")
     return 0
+
+
+def _given_options(args: argparse.Namespace, options_class, skip: tuple[str, ...] = ()) -> dict:
+    """The flags of ``_add_dataclass_options`` that were given, by field name."""
+    names = [f.name for f in dataclasses.fields(options_class) if f.name not in skip]
+    return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
 
 
 def _add_dataclass_options(
