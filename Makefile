@@ -50,7 +50,7 @@ ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
 
 # The variants × 3 training seeds on MuJoCo, with bootstrap intervals (docs/parallel.md);
-# about 17 core-hours (docs/results.md), so meant for a bigger machine or a Ray cluster;
+# about 7 core-hours (3.5 h on 2 cores, docs/results.md); a Ray cluster (RAY_ADDRESS) cuts it;
 # re-running resumes.
 sweep: venv
 	$(BIN)/trifinger-hrl sweep --out sweep
