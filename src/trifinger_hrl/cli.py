@@ -256,6 +256,26 @@ def cmd_drops(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_grasp_trace(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.grasp_trace import record_grasp_trace, write_trace
+
+    if min(args.n, args.steps) < 1:
+        raise CliInputError(f"--n and --steps must be ≥ 1, got {args.n} and {args.steps}")
+    settings = tuple(args.set)
+    load_policy(args.policy, settings)  # a bad name or setting fails before any set-up
+    seeds = list(range(args.seed, args.seed + args.n))
+    trace = record_grasp_trace(
+        seeds, args.dynamics, args.policy, settings, args.steps, progress=not args.no_progress
+    )
+    title = (
+        f"Grasp trace: {args.policy}, {args.dynamics} dynamics, trajectories "
+        f"{seeds[0]}–{seeds[-1]}, {args.steps} steps"
+    )
+    print(write_trace(trace, Path(args.out), title), end="")
+    print(f"written: {Path(args.out) / 'grasp_trace.md'}")
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.arena_map import ArenaMapError, load_episodes
     from trifinger_hrl.evaluation.paired import PairingError, comparison_table, paired_comparison
@@ -698,6 +718,23 @@ def build_parser() -> argparse.ArgumentParser:
     dr = sub.add_parser("drops", help="when the cube was lost: re-lifts, moves, carries")
     dr.add_argument("reports", nargs="+", metavar="REPORT", help="report.json or robustness.json")
     dr.set_defaults(func=cmd_drops)
+
+    gt = sub.add_parser(
+        "grasp-trace", help="MuJoCo episodes sampled: the cube's turn, moves, lone finger's touch"
+    )
+    gt.add_argument("--policy", default="default", help=f"one of: {policies}")
+    gt.add_argument("--n", type=int, default=64, help="episodes, run as one batch (default 64)")
+    gt.add_argument("--seed", type=int, default=0, help="first trajectory seed (default 0)")
+    gt.add_argument("--steps", type=int, default=robot.EPISODE_STEPS, help="episode length")
+    gt.add_argument(
+        "--dynamics", choices=("nominal", "perturbed"), default="nominal", help="as evaluate's"
+    )
+    gt.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="skill setting"
+    )
+    gt.add_argument("--out", default="grasp_trace", help="output folder (default grasp_trace)")
+    gt.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gt.set_defaults(func=cmd_grasp_trace)
 
     cm = sub.add_parser("compare", help="two runs paired by trajectory seed: the difference")
     for name in ("base", "new"):

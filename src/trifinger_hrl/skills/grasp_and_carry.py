@@ -213,6 +213,8 @@ class GraspAndCarry:
         self._tip_offsets = np.zeros((n, 3, 3))  # fingertip targets minus cube centre [m]
         self._normals = np.zeros((n, 3, 3))  # inward contact normals
         self._min_normal_N = np.zeros((n, 3))  # the QP's least normal force per finger
+        #: (N, 3) the grasp's lone finger: its contact normal has no opposite one
+        self.unopposed_fingers = np.zeros((n, 3), dtype=bool)
         self._constraints: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
         self._leg_start = np.zeros((n, 3, 3, 3))  # approach legs: [episode, leg, finger, xyz]
         self._leg_end = np.zeros((n, 3, 3, 3))
@@ -365,6 +367,7 @@ class GraspAndCarry:
         self._tip_offsets[i] = touch - cube_pos
         self._normals[i] = -outward
         self._min_normal_N[i] = self.qp.min_normal_forces_N(-outward)
+        self.unopposed_fingers[i] = unopposed(-outward)
         self._constraints[i] = self.qp.constraints(self._normals[i])
         self._grasp_offset_set[i] = False
 
