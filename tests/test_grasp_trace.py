@@ -72,6 +72,9 @@ def test_each_goal_switch_gets_its_turn_lone_touch_and_drops():
     assert first.length_m == pytest.approx(0.1)
     assert second.goal_radius_m == pytest.approx(np.hypot(0.1, 0.13))
     assert second.from_height_m == pytest.approx(0.05)
+    # the lone finger is finger 2, whose base is at 210°: the goals lie at 0° and 52.4°
+    assert first.lone_side_deg == pytest.approx(150.0)
+    assert second.lone_side_deg == pytest.approx(210.0 - np.degrees(np.arctan2(0.13, 0.1)))
 
 
 def test_the_tables_count_the_switches():
@@ -80,6 +83,8 @@ def test_the_tables_count_the_switches():
     assert "| 50–180 ° | 2 | 0.50 | 0.50 |" in text
     assert "| 0.5–1 | 1 | 0.00 |" in text  # the first switch: lone out all the time
     assert "| 0–0.01 | 1 | 1.00 |" in text
+    further = text.split("goal further out: angle")[1]
+    assert "| 120–180 ° | 2 | 0.50 |" in further  # both goals are 0.1 m out or more
 
 
 def test_the_command_writes_its_tables_and_rejects_bad_input(tmp_path):

@@ -13,11 +13,14 @@ begins):
 - **move**: the move's drop rate by its length, the new goal's distance from the arena's
   centre, and the old goal's height;
 - **lone touch**: the share of ``[s − 1.5, s − 0.5)`` s in which the lone finger read
-  under ``TOUCH_N`` (out of touch), against the move's drop rate.
+  under ``TOUCH_N`` (out of touch), against the move's drop rate;
+- **lone side**: the angle between the new goal's heading from the arena's centre and
+  the lone finger's base, for goals within and beyond ``EDGE_RADIUS_M``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +31,7 @@ from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.rollout import episode_dynamics
+from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.mujoco_sim import PUSH_SENSOR_NO_CONTACT, PUSH_SENSOR_SATURATION_N
@@ -42,6 +46,8 @@ LENGTH_BINS_M = (0.0, 0.05, 0.10, 0.15, 0.20, 0.40)
 RADIUS_BINS_M = (0.0, 0.04, 0.08, 0.10, 0.12, 0.20)
 HEIGHT_BINS_M = (0.0, 0.04, 0.06, 0.08, 0.12)
 LONE_OUT_BINS = (0.0, 0.01, 0.5, 1.0)
+SIDE_BINS_DEG = (0.0, 60.0, 120.0, 180.0)
+EDGE_RADIUS_M = 0.10
 
 
 @dataclass(frozen=True)
@@ -155,6 +161,7 @@ class Move:
     from_height_m: float
     turned_deg: float | None  # None: carried less than 3 s before the check
     lone_out_share: float | None  # None: no lone finger
+    lone_side_deg: float | None  # goal heading − lone finger's base heading; None: not one
     drop_in_move: bool
     drop_before_next: bool
 
@@ -183,6 +190,10 @@ def moves(trace: GraspTrace) -> list[Move]:
                 force = trace.tip_force_N[rows, i][:, lone_mask]
                 share = float((force < TOUCH_N).mean())
             old, new = trace.goals_world_m[i, k - 1], trace.goals_world_m[i, k]
+            side = None
+            if lone_mask.sum() == 1:
+                turn = math.atan2(new[1], new[0]) - FINGER_BASE_HEADING_RAD[lone_mask][0]
+                side = abs(math.degrees(math.remainder(turn, 2.0 * math.pi)))
             found.append(
                 Move(
                     i,
@@ -192,6 +203,7 @@ def moves(trace: GraspTrace) -> list[Move]:
                     float(old[2]),
                     turned,
                     share,
+                    side,
                     bool(np.any((drops >= switch - 1.0) & (drops < switch + 2.0))),
                     bool(np.any((drops >= switch - 1.0) & (drops < switch + 9.0))),
                 )
@@ -250,7 +262,13 @@ def trace_markdown(trace: GraspTrace, title: str) -> str:
         "",
         _binned("share of the time", "", [m.lone_out_share for m in found], found, LONE_OUT_BINS),
         "",
+        "## The new goal's heading against the lone finger's base",
+        "",
     ]
+    for name, beyond in ((f"goal within {EDGE_RADIUS_M:g} m", False), ("goal further out", True)):
+        chosen = [m for m in found if (m.goal_radius_m >= EDGE_RADIUS_M) == beyond]
+        sides = [m.lone_side_deg for m in chosen]
+        parts += [_binned(f"{name}: angle", "°", sides, chosen, SIDE_BINS_DEG), ""]
     return "\n".join(parts)
 
 
