@@ -3,7 +3,7 @@
 ``record_grasp_trace`` runs N episodes in lockstep and keeps, every ``every`` ticks, the
 cube's true orientation (the scored camera pose), each fingertip's push-sensor force and
 which finger is the lone one (``GraspAndCarry.unopposed_fingers``); the skills' phase
-changes give the exact carry and drop times. Three tables read it at each goal switch
+changes give the exact carry and drop times. Four tables read it at each goal switch
 ``s`` whose cube was being carried 1.5 s before it (before the move to the new goal
 begins):
 
@@ -30,6 +30,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.evaluation.recovery import CARRY, RELEASE
 from trifinger_hrl.evaluation.rollout import episode_dynamics
 from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
 from trifinger_hrl.planner.policies import load_policy
@@ -129,14 +130,14 @@ def record_grasp_trace(
 
 
 def carries_from_phases(phase_changes, end_s: float) -> tuple[tuple[float, float, bool], ...]:
-    """(start, end, ended in a drop) of each carry, from ``(time [s], Phase)`` changes."""
+    """(start, end, ended in a drop) of each carry, from ``(time [s], phase name)`` changes
+    (``phase_changes_of``; a drop is a release, as in ``recovery``)."""
     carries, start = [], None
     for time_s, phase in phase_changes:
-        name = getattr(phase, "value", phase)
-        if name == "carry":
+        if phase == CARRY:
             start = time_s
         elif start is not None:
-            carries.append((start, time_s, name == "release"))
+            carries.append((start, time_s, phase == RELEASE))
             start = None
     if start is not None:
         carries.append((start, end_s, False))
@@ -177,16 +178,17 @@ def moves(trace: GraspTrace) -> list[Move]:
             carry = trace.carry_at(i, check)
             if carry is None:
                 continue
+            at_check = trace.sample(check)
             turned = None
             if check - carry[0] >= 3.0:
                 turned = turned_deg(
                     trace.orientation_xyzw[trace.sample(carry[0] + 0.5), i],
-                    trace.orientation_xyzw[trace.sample(check), i],
+                    trace.orientation_xyzw[at_check, i],
                 )
-            lone_mask = trace.lone[trace.sample(check), i]
+            lone_mask = trace.lone[at_check, i]
             share = None
             if lone_mask.any():
-                rows = slice(trace.sample(check), trace.sample(switch - 0.5))
+                rows = slice(at_check, trace.sample(switch - 0.5))
                 force = trace.tip_force_N[rows, i][:, lone_mask]
                 share = float((force < TOUCH_N).mean())
             old, new = trace.goals_world_m[i, k - 1], trace.goals_world_m[i, k]
@@ -236,7 +238,7 @@ def _binned(title: str, unit: str, values, found: list[Move], edges, both: bool 
 
 
 def trace_markdown(trace: GraspTrace, title: str) -> str:
-    """The three tables of the module docstring."""
+    """The four tables of the module docstring."""
     found = moves(trace)
     drops = sum(len(trace.drops_s(i)) for i in range(len(trace.seeds)))
     rate = np.mean([m.drop_in_move for m in found]) if found else float("nan")
