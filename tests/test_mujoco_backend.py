@@ -199,3 +199,48 @@ def test_fingertip_sites_are_pinocchios_fingertips():
         np.testing.assert_allclose(
             platform.tip_positions_world_m(), kinematics.tip_positions(q), atol=1e-6
         )
+
+
+def _tip_surface_in_site_frame(physics: MujocoPhysics) -> tuple[object, np.ndarray]:
+    """The compiled model and finger 0's fingertip mesh vertices in its tip-site frame [m]."""
+    import mujoco
+
+    from trifinger_hrl.platform.mujoco_model import build_model
+
+    model, idx = build_model(physics)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    geom, site = idx.tip_geoms[0], idx.tip_sites[0]
+    site_rot = data.site_xmat[site].reshape(3, 3)
+    if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_MESH:
+        return model, np.empty((0, 3))
+    mesh = model.geom_dataid[geom]
+    start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+    verts_world = (
+        model.mesh_vert[start : start + count] @ data.geom_xmat[geom].reshape(3, 3).T
+        + data.geom_xpos[geom]
+    )
+    return model, (verts_world - data.site_xpos[site]) @ site_rot
+
+
+def test_capsule_fingertip_covers_the_mesh_fingertip():
+    """The capsule's hemisphere and side are the mesh's, to 0.1 mm; its top is rounded."""
+    import mujoco
+
+    from trifinger_hrl.platform.mujoco_model import TIP_RADIUS_M, TIP_TOP_M, build_model
+
+    _, verts = _tip_surface_in_site_frame(MujocoPhysics(tip_shape="mesh"))
+    assert verts[:, 2].min() == pytest.approx(-TIP_RADIUS_M, abs=1e-4)  # the hemisphere
+    assert verts[:, 2].max() == pytest.approx(TIP_TOP_M, abs=1e-4)
+    model, none = _tip_surface_in_site_frame(MujocoPhysics(tip_shape="capsule"))
+    assert none.size == 0
+    tips = [model.geom(f"fingertip_{angle}") for angle in (0, 120, 240)]
+    assert all(tip.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE for tip in tips)
+    half_length = tips[0].size[1]
+    # distance of each mesh vertex from the capsule's axis segment, z ∈ [0, 2 · half_length]
+    axis_z = np.clip(verts[:, 2], 0.0, 2 * half_length)
+    distance = np.linalg.norm(verts - np.c_[np.zeros((len(verts), 2)), axis_z], axis=1)
+    below_top = verts[:, 2] <= 2 * half_length
+    assert distance[below_top].max() == pytest.approx(TIP_RADIUS_M, abs=1e-4)
+    with pytest.raises(ValueError, match="tip_shape"):
+        build_model(MujocoPhysics(tip_shape="sphere"))

@@ -296,12 +296,25 @@ def test_a_heavy_cube_is_held_on_its_first_lift(settings, drops):
 )
 def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     """Regression: trajectory seed 6 with its perturbed dynamics (cube ×1.09, friction ×0.77,
-    σ = 2 mm), MuJoCo, the first 7 s; its first goal is at the arena's edge."""
+    σ = 2 mm), MuJoCo, the first 7 s; its first goal is at the arena's edge.
+
+    It was found with the fingertips as meshes, which this test keeps: with capsule
+    fingertips (the default since) no perturbed trajectory of seeds 0–39 drops its cube
+    in the first 7 s with the bound and holds it without, or the other way round."""
+    import dataclasses
+
     from trifinger_hrl.evaluation.rollout import episode_dynamics
-    from trifinger_hrl.platform import make_platform
+    from trifinger_hrl.platform.mujoco_model import physics_of
+    from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
+    from trifinger_hrl.platform.randomized import RandomizedPlatform
     from trifinger_hrl.task import sample_trajectory
 
-    platform = make_platform("mujoco", episode_dynamics("perturbed", 6), keep_action_log=False)
+    dynamics = episode_dynamics("perturbed", 6)
+    mesh_tips = dataclasses.replace(physics_of(dynamics), tip_shape="mesh")
+    simulator = MujocoTriFingerPlatform(
+        camera_delay_steps=dynamics.camera_delay_steps, physics=mesh_tips, keep_action_log=False
+    )
+    platform = RandomizedPlatform(simulator, dynamics)
     trajectory = sample_trajectory(6)
     policy = trifinger_hrl.load_policy("sac", settings)
     result = run_episode(policy, trajectory, platform, 7000, safety_config=SIMULATION_SAFETY)

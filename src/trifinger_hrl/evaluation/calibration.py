@@ -290,6 +290,11 @@ def settings_markdown() -> str:
         ),
         ("mesh hulls", f"≤ {p.hull_vertices} vertices", "speed (1.7× per step)"),
         (
+            "fingertip collision shape",
+            p.tip_shape,
+            "speed (capsule–box in closed form); this table as close to PyBullet",
+        ),
+        (
             "convex collision tolerance",
             f"{p.ccd_tolerance_m:g} m",
             "speed (MuJoCo's default 1e-06); this table unchanged",

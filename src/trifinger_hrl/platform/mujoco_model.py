@@ -23,7 +23,7 @@ import math
 import pathlib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -43,6 +43,9 @@ TIP_MESH = "tip_sim"  # the fingertip's collision mesh (tip_sim.stl)
 # reaches 2.15 cm above it: a touch sensor over this sphere stands in for the
 # push sensor, which PyBullet reads off the tip link's contacts.
 TOUCH_RADIUS_M = 0.0215
+TIP_RADIUS_M = 0.01  # the hemisphere's radius, centred on the fingertip frame
+TIP_TOP_M = 0.0215  # the cylinder's top, above the fingertip frame along the link
+TipShape = Literal["capsule", "mesh"]
 TIP_SITE_NAMES = tuple(f"finger_tip_link_{angle}" for angle in FINGER_ANGLES_DEG)
 
 # The wall's inner profile (radius, height) [m], read off object_containment_sim.stl:
@@ -69,6 +72,10 @@ class MujocoPhysics:
     soft friction lets a held cube creep down at the default 1);
     ``*_margin_m``: Bullet's collision margins, which keep bodies apart by a gap:
     MuJoCo takes the larger margin of a pair and holds that distance;
+    ``tip_shape``: the fingertip as a capsule (the hemisphere and the cylinder above it,
+    with a rounded top inside the link; MuJoCo collides it with the cube's box in closed
+    form) or as ``tip_sim.stl``'s convex hull (general convex collision, which was
+    most of ``mj_step``'s time);
     ``hull_vertices``: MuJoCo collides meshes by their convex hulls, here capped in
     size (a 64-point hull of the 1 cm fingertip is off the sphere by ~0.1 mm);
     ``ccd_tolerance_m``: when MuJoCo's convex collision stops refining a distance, on
@@ -90,6 +97,7 @@ class MujocoPhysics:
     impratio: float = 50.0
     cube_margin_m: float = 0.001  # PyBullet's cube rests 1.0 mm above the table
     finger_margin_m: float = 0.002  # PyBullet holds the tip centre 12 mm off a face (r 10 mm)
+    tip_shape: TipShape = "capsule"
     hull_vertices: int = 64  # per collision mesh; the full hulls cost 1.7× per step
     ccd_tolerance_m: float = 1e-4  # convex collision tolerance (MuJoCo's default 1e-6)
     timestep_s: float = robot.CONTROL_DT_S
@@ -165,6 +173,29 @@ def _quat_product(a, b) -> list[float]:
     ]
 
 
+def _name_tips(spec, shape: TipShape) -> None:
+    """Name each fingertip geom ``fingertip_<angle>``; for ``"capsule"``, replace its mesh.
+
+    The capsule lies along the link: its lower cap is the fingertip's 1 cm hemisphere,
+    and its cylinder ends ``TIP_RADIUS_M`` short of ``TIP_TOP_M`` so that its upper cap
+    reaches the mesh's top.
+    """
+    import mujoco
+
+    if shape not in ("capsule", "mesh"):
+        raise ValueError(f"tip_shape must be 'capsule' or 'mesh', got {shape!r}")
+    half_length_m = (TIP_TOP_M - TIP_RADIUS_M) / 2
+    for angle in FINGER_ANGLES_DEG:
+        (geom,) = (g for g in spec.body(f"finger_tip_link_{angle}").geoms if g.meshname == TIP_MESH)
+        geom.name = f"fingertip_{angle}"
+        if shape == "capsule":
+            geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            geom.meshname = ""
+            geom.size = [TIP_RADIUS_M, half_length_m, 0.0]
+            geom.pos = [0.0, 0.0, half_length_m]
+            geom.quat = [1.0, 0.0, 0.0, 0.0]
+
+
 def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     """Compile the scene; returns ``(mujoco.MjModel, ModelIndices)``."""
     import mujoco
@@ -182,6 +213,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     spec.option.impratio = physics.impratio
     spec.option.ccd_tolerance = physics.ccd_tolerance_m
 
+    _name_tips(spec, physics.tip_shape)
     for site_name, (parent, offset) in tip_offsets.items():
         spec.body(parent).add_site(name=site_name, pos=offset, size=[TOUCH_RADIUS_M, 0, 0])
         spec.add_sensor(
@@ -195,7 +227,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
         return [physics.cube_friction * mu, 0.0, 0.0]
 
     for geom in spec.geoms:
-        is_tip = geom.meshname == TIP_MESH
+        is_tip = geom.name.startswith("fingertip_")
         geom.friction = other_friction(physics.tip_friction if is_tip else physics.link_friction)
         geom.priority = 1
         geom.solref = list(physics.contact_solref)
@@ -257,14 +289,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     )
 
     model = spec.compile()
-    tip_mesh = model.mesh(TIP_MESH).id
-    tip_geoms = [
-        g
-        for angle in FINGER_ANGLES_DEG
-        for g in range(model.ngeom)
-        if model.geom_bodyid[g] == model.body(f"finger_lower_link_{angle}").id
-        and model.geom_dataid[g] == tip_mesh
-    ]
+    tip_geoms = [model.geom(f"fingertip_{angle}").id for angle in FINGER_ANGLES_DEG]
     joint_ids = [model.joint(name).id for name in JOINT_NAMES]
     qpos_adr = [int(model.jnt_qposadr[j]) for j in joint_ids]
     dof_adr = [int(model.jnt_dofadr[j]) for j in joint_ids]
