@@ -57,6 +57,8 @@ SHIPPED_MODELS = {
     "sac": "sac_tp_cp_dr.zip",
     "sac-nodr": "sac_tp_cp.zip",
     "sac-mujoco": "sac_tp_cp_dr_mujoco.zip",  # TP+CP+DR trained on the MuJoCo backend
+    # TP+CP+DR on MuJoCo in batched rounds: the best model of 400 episodes (after 300)
+    "sac-mujoco-300": "sac_tp_cp_dr_mujoco_300.zip",
 }
 
 

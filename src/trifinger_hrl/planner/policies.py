@@ -55,6 +55,7 @@ _FACTORIES: dict[str, Factory] = {
     "sac": _learned("sac"),  # TP+CP+DR, shipped in trifinger_hrl/models (run as .npz)
     "sac-nodr": _learned("sac-nodr"),  # TP+CP (no randomization), shipped too
     "sac-mujoco": _learned("sac-mujoco"),  # TP+CP+DR trained on MuJoCo, shipped too
+    "sac-mujoco-300": _learned("sac-mujoco-300"),  # the same, 300 batched episodes
 }
 _ALIASES: dict[str, str] = {
     "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
