@@ -201,40 +201,42 @@ def test_fingertip_sites_are_pinocchios_fingertips():
         )
 
 
-def _tip_surface_in_site_frame(physics: MujocoPhysics) -> tuple[object, np.ndarray]:
-    """The compiled model and finger 0's fingertip mesh vertices in its tip-site frame [m]."""
+def _mesh_tip_in_site_frame() -> np.ndarray:
+    """Finger 0's fingertip mesh vertices in its tip-site frame [m] (the mesh-tip model)."""
     import mujoco
 
     from trifinger_hrl.platform.mujoco_model import build_model
 
-    model, idx = build_model(physics)
+    model, idx = build_model(MujocoPhysics(tip_shape="mesh"))
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     geom, site = idx.tip_geoms[0], idx.tip_sites[0]
-    site_rot = data.site_xmat[site].reshape(3, 3)
-    if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_MESH:
-        return model, np.empty((0, 3))
+    assert model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH
     mesh = model.geom_dataid[geom]
     start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
     verts_world = (
         model.mesh_vert[start : start + count] @ data.geom_xmat[geom].reshape(3, 3).T
         + data.geom_xpos[geom]
     )
-    return model, (verts_world - data.site_xpos[site]) @ site_rot
+    return (verts_world - data.site_xpos[site]) @ data.site_xmat[site].reshape(3, 3)
 
 
 def test_capsule_fingertip_covers_the_mesh_fingertip():
     """The capsule's hemisphere and side are the mesh's, to 0.1 mm; its top is rounded."""
     import mujoco
 
-    from trifinger_hrl.platform.mujoco_model import TIP_RADIUS_M, TIP_TOP_M, build_model
+    from trifinger_hrl.platform.mujoco_model import (
+        TIP_GEOM_NAMES,
+        TIP_RADIUS_M,
+        TIP_TOP_M,
+        build_model,
+    )
 
-    _, verts = _tip_surface_in_site_frame(MujocoPhysics(tip_shape="mesh"))
+    verts = _mesh_tip_in_site_frame()
     assert verts[:, 2].min() == pytest.approx(-TIP_RADIUS_M, abs=1e-4)  # the hemisphere
     assert verts[:, 2].max() == pytest.approx(TIP_TOP_M, abs=1e-4)
-    model, none = _tip_surface_in_site_frame(MujocoPhysics(tip_shape="capsule"))
-    assert none.size == 0
-    tips = [model.geom(f"fingertip_{angle}") for angle in (0, 120, 240)]
+    model, _ = build_model(MujocoPhysics(tip_shape="capsule"))
+    tips = [model.geom(name) for name in TIP_GEOM_NAMES]
     assert all(tip.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE for tip in tips)
     half_length = tips[0].size[1]
     # distance of each mesh vertex from the capsule's axis segment, z ∈ [0, 2 · half_length]

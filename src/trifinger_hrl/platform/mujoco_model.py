@@ -23,7 +23,7 @@ import math
 import pathlib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
@@ -47,6 +47,7 @@ TIP_RADIUS_M = 0.01  # the hemisphere's radius, centred on the fingertip frame
 TIP_TOP_M = 0.0215  # the cylinder's top, above the fingertip frame along the link
 TipShape = Literal["capsule", "mesh"]
 TIP_SITE_NAMES = tuple(f"finger_tip_link_{angle}" for angle in FINGER_ANGLES_DEG)
+TIP_GEOM_NAMES = tuple(f"fingertip_{angle}" for angle in FINGER_ANGLES_DEG)
 
 # The wall's inner profile (radius, height) [m], read off object_containment_sim.stl:
 # upright to 3.7 cm, then leaning outwards by about 31° up to its 17.5 cm top.
@@ -174,7 +175,7 @@ def _quat_product(a, b) -> list[float]:
 
 
 def _name_tips(spec, shape: TipShape) -> None:
-    """Name each fingertip geom ``fingertip_<angle>``; for ``"capsule"``, replace its mesh.
+    """Name the fingertip geoms ``TIP_GEOM_NAMES``; for ``"capsule"``, replace their mesh.
 
     The capsule lies along the link: its lower cap is the fingertip's 1 cm hemisphere,
     and its cylinder ends ``TIP_RADIUS_M`` short of ``TIP_TOP_M`` so that its upper cap
@@ -182,12 +183,12 @@ def _name_tips(spec, shape: TipShape) -> None:
     """
     import mujoco
 
-    if shape not in ("capsule", "mesh"):
-        raise ValueError(f"tip_shape must be 'capsule' or 'mesh', got {shape!r}")
+    if shape not in get_args(TipShape):
+        raise ValueError(f"tip_shape must be one of {get_args(TipShape)}, got {shape!r}")
     half_length_m = (TIP_TOP_M - TIP_RADIUS_M) / 2
-    for angle in FINGER_ANGLES_DEG:
-        (geom,) = (g for g in spec.body(f"finger_tip_link_{angle}").geoms if g.meshname == TIP_MESH)
-        geom.name = f"fingertip_{angle}"
+    for site_name, geom_name in zip(TIP_SITE_NAMES, TIP_GEOM_NAMES, strict=True):
+        (geom,) = (g for g in spec.body(site_name).geoms if g.meshname == TIP_MESH)
+        geom.name = geom_name
         if shape == "capsule":
             geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
             geom.meshname = ""
@@ -227,7 +228,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
         return [physics.cube_friction * mu, 0.0, 0.0]
 
     for geom in spec.geoms:
-        is_tip = geom.name.startswith("fingertip_")
+        is_tip = geom.name in TIP_GEOM_NAMES
         geom.friction = other_friction(physics.tip_friction if is_tip else physics.link_friction)
         geom.priority = 1
         geom.solref = list(physics.contact_solref)
@@ -289,7 +290,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     )
 
     model = spec.compile()
-    tip_geoms = [model.geom(f"fingertip_{angle}").id for angle in FINGER_ANGLES_DEG]
+    tip_geoms = [model.geom(name).id for name in TIP_GEOM_NAMES]
     joint_ids = [model.joint(name).id for name in JOINT_NAMES]
     qpos_adr = [int(model.jnt_qposadr[j]) for j in joint_ids]
     dof_adr = [int(model.jnt_dofadr[j]) for j in joint_ids]
