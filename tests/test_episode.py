@@ -24,7 +24,7 @@ def test_unknown_policy_lists_known_names():
 
 def test_default_is_the_shipped_dr_planner_and_heuristic_uses_position_mode():
     policy = trifinger_hrl.load_policy("default")
-    assert type(policy).__name__ == "ContactPlannerPolicy" and policy.name == "sac"
+    assert type(policy).__name__ == "ContactPlannerPolicy" and policy.name == "sac-mujoco-300"
     assert policy.skills.config.carry_mode == "position"
     heuristic = trifinger_hrl.load_policy("heuristic")
     assert heuristic.skills.config.carry_mode == "position"

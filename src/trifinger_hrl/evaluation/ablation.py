@@ -58,7 +58,8 @@ def shipped_variants() -> list[Variant]:
     return [
         Variant("TP", "heuristic", None),
         Variant("TP+CP", "sac-nodr", log("sac-nodr")),
-        Variant("TP+CP+DR", "sac", log("sac")),
+        # the default planner: TP+CP+DR trained on batched MuJoCo episodes
+        Variant("TP+CP+DR", "sac-mujoco-300", log("sac-mujoco-300")),
     ]
 
 

@@ -59,7 +59,7 @@ _FACTORIES: dict[str, Factory] = {
 }
 _ALIASES: dict[str, str] = {
     "heuristic": "heuristic-position",  # the better carry mode, see README "Results"
-    "default": "sac",  # TP+CP+DR scored better than heuristic, see README "Results"
+    "default": "sac-mujoco-300",  # chosen by the rule in docs/results.md, see README "Results"
 }
 
 
