@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from cli_helpers import REPO, assert_bad_input, cli, run
+from trifinger_hrl.planner.policies import resolve_policy_name
 
 BAD = "[[0, [0, 0, 0.05]], [10, [0.5, 0, 0.05]]]"
 
@@ -282,6 +283,7 @@ def test_ablation_smoke(tmp_path):
     for row in rows:
         assert row["score"]["n"] == 1 and row["score"]["mean"] < 0
         assert 0.0 < row["paper_reward"]["mean"] <= 0.6  # at most 0.001 per tick
+    assert rows[-1]["policy"] == resolve_policy_name("default")  # TP+CP+DR is the default
     reports = {
         name: json.loads((out / name / "report.json").read_text())
         for name in ("TP_nominal", "TP_perturbed", "TP+CP+DR_perturbed")

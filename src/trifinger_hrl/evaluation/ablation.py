@@ -15,7 +15,6 @@ interrupted ablation resumes where it stopped.
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary, finished_episodes
+from trifinger_hrl.evaluation.training_curve import moving_mean, read_training_log
 from trifinger_hrl.parallel import local_workers, shared_session
 from trifinger_hrl.task import Trajectory
 
@@ -61,12 +61,6 @@ def shipped_variants() -> list[Variant]:
         # the default planner: TP+CP+DR trained on batched MuJoCo episodes
         Variant("TP+CP+DR", "sac-mujoco-300", log("sac-mujoco-300")),
     ]
-
-
-def read_training_log(path: Path) -> dict[str, np.ndarray]:
-    with path.open() as handle:
-        rows = list(csv.DictReader(handle))
-    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
 
 
 def run_ablation(
@@ -208,8 +202,10 @@ def plot_ablation(rows: list[AblationRow], path: Path) -> Path:
     return path
 
 
-def plot_training_curves(logs: dict[str, Path], path: Path, window: int = 5) -> Path:
-    """Paper reward and official score of each training episode, with a moving mean."""
+def plot_training_curves(logs: dict[str, Path], path: Path) -> Path:
+    """Paper reward and official score of each training episode, with a moving mean
+    over a twentieth of the run (at least 5 episodes). The x axis counts episodes:
+    a batched run's episodes share their round's step count."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -218,16 +214,22 @@ def plot_training_curves(logs: dict[str, Path], path: Path, window: int = 5) -> 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for label, log_path in logs.items():
         log = read_training_log(log_path)
+        episode = log["episode"]
+        window = max(5, len(episode) // 20)
         for ax, key in zip(axes, ("paper_reward", "official_score"), strict=True):
             values = log[key]
-            line = ax.plot(log["step"], values, alpha=0.3)[0]
+            dots = ax.plot(episode, values, ".", alpha=0.25)[0]
             if len(values) >= window:
-                smooth = np.convolve(values, np.ones(window) / window, mode="valid")
-                ax.plot(log["step"][window - 1 :], smooth, color=line.get_color(), label=label)
+                ax.plot(
+                    episode[window - 1 :],
+                    moving_mean(values, window),
+                    color=dots.get_color(),
+                    label=f"{label} (mean of {window})",
+                )
     axes[0].set_title("paper reward per training episode")
     axes[1].set_title("official score per training episode")
     for ax in axes:
-        ax.set_xlabel("high-level steps (contact decisions)")
+        ax.set_xlabel("training episode")
         ax.grid(alpha=0.3)
     axes[0].legend()
     fig.tight_layout()

@@ -7,14 +7,21 @@ per training episode, moving mean (runs whose ``episodes.csv`` has a ``drops`` c
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
 
-from trifinger_hrl.evaluation.ablation import read_training_log
+
+def read_training_log(path: Path) -> dict[str, np.ndarray]:
+    """A training log (``episodes.csv``, ``evaluations.csv``): one array per column."""
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
 
 
-def _moving_mean(values: np.ndarray, window: int) -> np.ndarray:
+def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean of each run of ``window`` consecutive values (len(values) − window + 1 of them)."""
     return np.convolve(values, np.ones(window) / window, mode="valid")
 
 
@@ -39,7 +46,7 @@ def plot_training_run(run_dir: Path, path: Path | None = None, window: int = 50)
     score.plot(x, episodes["official_score"], ".", alpha=0.25, color="tab:blue")
     score.plot(
         x[window - 1 :],
-        _moving_mean(episodes["official_score"], window),
+        moving_mean(episodes["official_score"], window),
         color="tab:blue",
         label=f"training episodes, mean of {window}",
     )
@@ -56,7 +63,7 @@ def plot_training_run(run_dir: Path, path: Path | None = None, window: int = 50)
     score.legend()
     if has_drops:
         drops = axes[1]
-        drops.plot(x[window - 1 :], _moving_mean(episodes["drops"], window), color="tab:orange")
+        drops.plot(x[window - 1 :], moving_mean(episodes["drops"], window), color="tab:orange")
         drops.set_xlabel("training episode")
         drops.set_ylabel(f"drops per episode (mean of {window})")
         drops.set_xlim(score.get_xlim())
