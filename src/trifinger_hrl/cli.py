@@ -750,9 +750,7 @@ def build_parser() -> argparse.ArgumentParser:
     ab = sub.add_parser("ablation", help="TP / TP+CP / TP+CP+DR, nominal and perturbed")
     _add_protocol_options(ab, out_default="ablation")
     ab.add_argument("--tp-cp", metavar="DIR", help="train output to use instead of sac-nodr")
-    ab.add_argument(
-        "--tp-cp-dr", metavar="DIR", help="train output to use instead of sac-mujoco-300"
-    )
+    ab.add_argument("--tp-cp-dr", metavar="DIR", help="train output to use instead of default")
     ab.set_defaults(func=cmd_ablation)
 
     sw = sub.add_parser(

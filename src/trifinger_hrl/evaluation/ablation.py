@@ -27,6 +27,7 @@ from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary, finished_episodes
 from trifinger_hrl.evaluation.training_curve import moving_mean, read_training_log
 from trifinger_hrl.parallel import local_workers, shared_session
+from trifinger_hrl.planner.policies import resolve_policy_name
 from trifinger_hrl.task import Trajectory
 
 
@@ -55,11 +56,12 @@ def shipped_variants() -> list[Variant]:
     def log(name: str) -> Path:
         return MODEL_DIR / SHIPPED_MODELS[name].replace(".zip", ".episodes.csv")
 
+    default = resolve_policy_name("default")  # a shipped TP+CP+DR planner (test_episode)
+
     return [
         Variant("TP", "heuristic", None),
         Variant("TP+CP", "sac-nodr", log("sac-nodr")),
-        # the default planner: TP+CP+DR trained on batched MuJoCo episodes
-        Variant("TP+CP+DR", "sac-mujoco-300", log("sac-mujoco-300")),
+        Variant("TP+CP+DR", default, log(default)),
     ]
 
 
