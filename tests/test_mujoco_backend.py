@@ -246,3 +246,67 @@ def test_capsule_fingertip_covers_the_mesh_fingertip():
     assert distance[below_top].max() == pytest.approx(TIP_RADIUS_M, abs=1e-4)
     with pytest.raises(ValueError, match="tip_shape"):
         build_model(MujocoPhysics(tip_shape="sphere"))
+
+
+def _excluded_geom_pairs(model, excluded_bodies):
+    """The geom pairs of different bodies in ``excluded_bodies`` (world: the table and wall)."""
+    geoms_of = {}
+    for g in range(model.ngeom):
+        geoms_of.setdefault(model.body(model.geom_bodyid[g]).name, []).append(g)
+    return [(g1, g2) for a, b in excluded_bodies for g1 in geoms_of[a] for g2 in geoms_of[b]]
+
+
+def test_bodies_left_out_of_collisions_stay_a_centimetre_apart():
+    """Sampled over the joint limits (and 0.05 rad beyond), no pair MuJoCo skips comes
+    within 1 cm: contacts need a pair closer than its margin (2 mm)."""
+    import mujoco
+
+    from trifinger_hrl.platform.mujoco_model import NEVER_TOUCHING_BODIES, build_model
+
+    model, _ = build_model()
+    data = mujoco.MjData(model)
+    pairs = _excluded_geom_pairs(model, NEVER_TOUCHING_BODIES)
+    rng = np.random.default_rng(0)
+    closest_m = np.inf
+    for _ in range(1500):
+        data.qpos[:9] = rng.uniform(robot.JOINT_POS_LOW_RAD - 0.05, robot.JOINT_POS_HIGH_RAD + 0.05)
+        mujoco.mj_kinematics(model, data)
+        for g1, g2 in pairs:
+            closest_m = min(closest_m, mujoco.mj_geomDistance(model, data, g1, g2, 0.02, None))
+    assert closest_m >= 0.01
+
+
+def test_collision_filter_skips_exactly_the_excluded_pairs_and_changes_nothing(monkeypatch):
+    import mujoco
+
+    from trifinger_hrl.platform import mujoco_model
+
+    model, idx = mujoco_model.build_model()
+    excluded = set(_excluded_geom_pairs(model, mujoco_model.NEVER_TOUCHING_BODIES))
+    for g1 in range(model.ngeom):
+        for g2 in range(g1 + 1, model.ngeom):
+            if model.geom_bodyid[g1] == model.geom_bodyid[g2]:
+                continue
+            tested = bool(
+                model.geom_contype[g1] & model.geom_conaffinity[g2]
+                or model.geom_contype[g2] & model.geom_conaffinity[g1]
+            )
+            assert tested == ((g1, g2) not in excluded and (g2, g1) not in excluded)
+    monkeypatch.setattr(mujoco_model, "_filter_collisions", lambda model, excluded: None)
+    unfiltered, _ = mujoco_model.build_model()
+    assert np.all(unfiltered.geom_contype == 1)
+    # the fingers swing while the cube falls onto the table: the same states, bit for bit
+    datas = [mujoco.MjData(m) for m in (model, unfiltered)]
+    rng = np.random.default_rng(1)
+    for d, m in zip(datas, (model, unfiltered), strict=True):
+        d.qpos[idx.cube_qpos + 2] = 0.1
+        mujoco.mj_forward(m, d)
+    for _ in range(20):
+        torque = rng.uniform(-robot.TORQUE_LIMIT_NM, robot.TORQUE_LIMIT_NM, robot.N_JOINTS)
+        for _ in range(25):
+            for d, m in zip(datas, (model, unfiltered), strict=True):
+                d.qfrc_applied[idx.joints] = torque
+                mujoco.mj_step(m, d)
+    assert datas[0].ncon > 0
+    np.testing.assert_array_equal(datas[0].qpos, datas[1].qpos)
+    np.testing.assert_array_equal(datas[0].qvel, datas[1].qvel)

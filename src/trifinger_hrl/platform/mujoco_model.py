@@ -49,6 +49,30 @@ TipShape = Literal["capsule", "mesh"]
 TIP_SITE_NAMES = tuple(f"finger_tip_link_{angle}" for angle in FINGER_ANGLES_DEG)
 TIP_GEOM_NAMES = tuple(f"fingertip_{angle}" for angle in FINGER_ANGLES_DEG)
 
+
+def _link(part: str, angle: int) -> str:
+    return f"finger_{part}_link_{angle}"
+
+
+# Body pairs that cannot touch within the joint limits, so MuJoCo need not test them on
+# every step (``tests/test_mujoco_backend.py`` samples the joint space to check that each
+# stays ≥ 1 cm apart): the upper links of two fingers (28 mm at their closest), an upper
+# link and the lower link of the next finger, 0 → 120 → 240 → 0 (over 5 cm), and the
+# upper and middle links against the table and the wall (the world body; over 5 cm).
+# Contacts come only from pairs closer than their margin (a few mm), so leaving these
+# out changes nothing that is simulated.
+_NEXT_ANGLE = dict(
+    zip(FINGER_ANGLES_DEG, FINGER_ANGLES_DEG[1:] + FINGER_ANGLES_DEG[:1], strict=True)
+)
+NEVER_TOUCHING_BODIES = (
+    *(
+        (_link("upper", a), _link("upper", b))
+        for a, b in itertools.combinations(FINGER_ANGLES_DEG, 2)
+    ),
+    *((_link("upper", a), _link("lower", _NEXT_ANGLE[a])) for a in FINGER_ANGLES_DEG),
+    *(("world", _link(part, a)) for part in ("upper", "middle") for a in FINGER_ANGLES_DEG),
+)
+
 # The wall's inner profile (radius, height) [m], read off object_containment_sim.stl:
 # upright to 3.7 cm, then leaning outwards by about 31° up to its 17.5 cm top.
 ARENA_WALL_PROFILE_M = ((0.195, 0.0), (0.199, 0.037), (0.281, 0.175))
@@ -197,6 +221,30 @@ def _name_tips(spec, shape: TipShape) -> None:
             geom.quat = [1.0, 0.0, 0.0, 0.0]
 
 
+def _filter_collisions(model, excluded_bodies) -> None:
+    """Keep MuJoCo from testing the geoms of ``excluded_bodies`` against each other.
+
+    Each body gets its own bit b: it and its geoms have ``contype`` b and ``conaffinity``
+    the bits of every body they may touch. MuJoCo tests a pair when either geom's
+    ``contype`` shares a bit with the other's ``conaffinity``, so a pair is tested
+    exactly when neither body is excluded for the other. (An ``<exclude>`` in the
+    spec would do the same, but it keeps the compiler from fusing the URDF's fixed
+    links, and the unfused model steps differently.)
+    """
+    if model.nbody > 31:
+        raise ValueError(f"one collision bit per body allows 31 bodies, not {model.nbody}")
+    excluded = {(model.body(a).id, model.body(b).id) for a, b in excluded_bodies}
+    for body in range(model.nbody):
+        affinity = sum(
+            1 << other
+            for other in range(model.nbody)
+            if (body, other) not in excluded and (other, body) not in excluded
+        )
+        geoms = model.geom_bodyid == body
+        model.geom_contype[geoms] = model.body_contype[body] = 1 << body
+        model.geom_conaffinity[geoms] = model.body_conaffinity[body] = affinity
+
+
 def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     """Compile the scene; returns ``(mujoco.MjModel, ModelIndices)``."""
     import mujoco
@@ -290,6 +338,7 @@ def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
     )
 
     model = spec.compile()
+    _filter_collisions(model, NEVER_TOUCHING_BODIES)
     tip_geoms = [model.geom(name).id for name in TIP_GEOM_NAMES]
     joint_ids = [model.joint(name).id for name in JOINT_NAMES]
     qpos_adr = [int(model.jnt_qposadr[j]) for j in joint_ids]
