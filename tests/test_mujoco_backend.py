@@ -256,24 +256,52 @@ def _excluded_geom_pairs(model, excluded_bodies):
     return [(g1, g2) for a, b in excluded_bodies for g1 in geoms_of[a] for g2 in geoms_of[b]]
 
 
-def test_bodies_left_out_of_collisions_stay_a_centimetre_apart():
-    """Sampled over the joint limits (and 0.05 rad beyond), no pair MuJoCo skips comes
-    within 1 cm: contacts need a pair closer than its margin (2 mm)."""
+def _bodies_within(model, body_pairs, distance_m, n_samples, seed=0):
+    """The pairs of ``body_pairs`` that come within ``distance_m`` of each other at some
+    of ``n_samples`` joint configurations drawn over the joint limits (and 0.05 rad
+    beyond).
+
+    The distance is MuJoCo's own contact distance, from a copy of the model that tests
+    only ``body_pairs``, with a margin of ``distance_m``: any contact it makes is a pair
+    that close. (``mj_geomDistance`` reads 0 for some mesh pairs that are centimetres
+    apart, so it cannot serve here.)"""
+    import copy
+
     import mujoco
 
+    probe = copy.deepcopy(model)
+    probe.geom_margin[:] = distance_m
+    probe.geom_gap[:] = 0.0
+    partners = np.zeros(probe.nbody, dtype=np.int64)
+    for a, b in body_pairs:
+        a, b = probe.body(a).id, probe.body(b).id
+        partners[a] |= 1 << b
+        partners[b] |= 1 << a
+    for body in range(probe.nbody):
+        geoms = probe.geom_bodyid == body
+        probe.geom_contype[geoms] = probe.body_contype[body] = 1 << body
+        probe.geom_conaffinity[geoms] = probe.body_conaffinity[body] = partners[body]
+    data = mujoco.MjData(probe)
+    rng = np.random.default_rng(seed)
+    near = set()
+    for _ in range(n_samples):
+        data.qpos[:9] = rng.uniform(robot.JOINT_POS_LOW_RAD - 0.05, robot.JOINT_POS_HIGH_RAD + 0.05)
+        mujoco.mj_fwdPosition(probe, data)
+        for c in data.contact[: data.ncon]:
+            bodies = (probe.geom_bodyid[c.geom1], probe.geom_bodyid[c.geom2])
+            near.add(tuple(sorted(probe.body(b).name for b in bodies)))
+    return near
+
+
+def test_bodies_left_out_of_collisions_stay_a_centimetre_apart():
+    """No pair MuJoCo skips comes within 1 cm (contacts need a pair closer than its
+    margin, 2 mm), and the same probe does find two fingers' lower links that close."""
     from trifinger_hrl.platform.mujoco_model import NEVER_TOUCHING_BODIES, build_model
 
     model, _ = build_model()
-    data = mujoco.MjData(model)
-    pairs = _excluded_geom_pairs(model, NEVER_TOUCHING_BODIES)
-    rng = np.random.default_rng(0)
-    closest_m = np.inf
-    for _ in range(1500):
-        data.qpos[:9] = rng.uniform(robot.JOINT_POS_LOW_RAD - 0.05, robot.JOINT_POS_HIGH_RAD + 0.05)
-        mujoco.mj_kinematics(model, data)
-        for g1, g2 in pairs:
-            closest_m = min(closest_m, mujoco.mj_geomDistance(model, data, g1, g2, 0.02, None))
-    assert closest_m >= 0.01
+    assert _bodies_within(model, NEVER_TOUCHING_BODIES, 0.01, 1500) == set()
+    lower_links = ("finger_lower_link_0", "finger_lower_link_120")
+    assert _bodies_within(model, [lower_links], 0.01, 300) == {lower_links}
 
 
 def test_collision_filter_skips_exactly_the_excluded_pairs_and_changes_nothing(monkeypatch):

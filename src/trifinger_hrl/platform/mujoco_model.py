@@ -56,11 +56,12 @@ def _link(part: str, angle: int) -> str:
 
 # Body pairs that cannot touch within the joint limits, so MuJoCo need not test them on
 # every step (``tests/test_mujoco_backend.py`` samples the joint space to check that each
-# stays ≥ 1 cm apart): the upper links of two fingers (28 mm at their closest), an upper
-# link and the lower link of the next finger, 0 → 120 → 240 → 0 (over 5 cm), and the
-# upper and middle links against the table and the wall (the world body; over 5 cm).
-# Contacts come only from pairs closer than their margin (a few mm), so leaving these
-# out changes nothing that is simulated.
+# stays ≥ 1 cm apart). Closest approach over 3 000 samples, measured as MuJoCo's own
+# contact distance: an upper link and another finger's upper link (28 mm) or middle
+# link (29 mm); an upper link and its own lower link, or the lower link of the next
+# finger, 0 → 120 → 240 → 0 (over 8 cm); the upper and middle links against the table
+# and the wall (the world body; over 6 cm). Contacts come only from pairs closer than
+# their margin (a few mm), so leaving these out changes nothing that is simulated.
 _NEXT_ANGLE = dict(
     zip(FINGER_ANGLES_DEG, FINGER_ANGLES_DEG[1:] + FINGER_ANGLES_DEG[:1], strict=True)
 )
@@ -69,6 +70,13 @@ NEVER_TOUCHING_BODIES = (
         (_link("upper", a), _link("upper", b))
         for a, b in itertools.combinations(FINGER_ANGLES_DEG, 2)
     ),
+    *(
+        (_link("upper", a), _link("middle", b))
+        for a in FINGER_ANGLES_DEG
+        for b in FINGER_ANGLES_DEG
+        if a != b
+    ),
+    *((_link("upper", a), _link("lower", a)) for a in FINGER_ANGLES_DEG),
     *((_link("upper", a), _link("lower", _NEXT_ANGLE[a])) for a in FINGER_ANGLES_DEG),
     *(("world", _link(part, a)) for part in ("upper", "middle") for a in FINGER_ANGLES_DEG),
 )
