@@ -134,13 +134,18 @@ def test_bench_prints_both_timings():
     assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")
 
 
-def test_bench_backends_prints_both_simulators():
+def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
     proc = cli("bench", "--backends", "--ticks", "300", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
     rows = {line.split()[0]: line.split() for line in proc.stdout.splitlines() if line}
     for backend in ("pybullet", "mujoco"):
         assert all(float(value) > 0 for value in rows[backend][1:])
+    # the batched loop's platform is not timed holding still
+    assert all(float(value) > 0 for value in rows["mujoco-batch-1"][1:4])
+    assert rows["mujoco-batch-1"][4] == "–"
     assert "speed-up mujoco / pybullet" in proc.stdout
+    ratio = proc.stdout.strip().splitlines()[-1]
+    assert ratio.startswith("batched loop of one / mujoco loop:") and ratio.endswith("x")
 
 
 def test_bench_batch_times_physics_platform_and_control():

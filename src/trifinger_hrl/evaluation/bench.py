@@ -5,7 +5,8 @@ Every tick is timed twice with ``perf_counter``: the platform step
 (the safety layer around ``policy.act``, plus ``to_platform_action``). Both run
 in the same process at the same time, so machine noise affects them alike and
 their ratio is meaningful. ``bench_backends`` times PyBullet and MuJoCo the same
-way, their loops taking turns. ``bench_batch`` times N MuJoCo episodes in lockstep
+way, their loops taking turns, beside MuJoCo's batched loop with one episode
+(``rollout --batch 1``). ``bench_batch`` times N MuJoCo episodes in lockstep
 (``run_batch``) and, every ``TURN_TICKS``, ``mj_step`` alone on copies of the same
 episodes' states: the physics' own cost, the ceiling of any controller.
 """
@@ -26,6 +27,7 @@ from trifinger_hrl.runtime.episode import EpisodeLoop, TickTimer
 from trifinger_hrl.task import Trajectory
 
 TURN_TICKS = 1000  # loops timed side by side take turns this often
+BATCH_OF_ONE = "mujoco-batch-1"  # bench --backends' row for the batched loop with N = 1
 
 
 @dataclass(frozen=True)
@@ -85,15 +87,15 @@ class BackendThroughput:
     ticks: int
     platform_mean_us: float  # append_desired_action + reading the observations
     control_mean_us: float  # safety layer + policy.act + to_platform_action
-    bare_platform_mean_us: float  # the platform alone, holding still
+    bare_platform_mean_us: float | None  # the platform alone, holding still (None: not timed)
 
     @property
     def loop_steps_per_s(self) -> float:
         return 1e6 / (self.platform_mean_us + self.control_mean_us)
 
     @property
-    def bare_steps_per_s(self) -> float:
-        return 1e6 / self.bare_platform_mean_us
+    def bare_steps_per_s(self) -> float | None:
+        return None if self.bare_platform_mean_us is None else 1e6 / self.bare_platform_mean_us
 
 
 class _TimedLoop:
@@ -127,7 +129,39 @@ class _TimedLoop:
         self.loop.run(stop_k=self.loop.k + ticks)
 
 
-def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> None:
+class _TimedBatchLoop:
+    """One MuJoCo episode in the batched loop (``BatchLoop`` on a ``BatchedMujocoPlatform``
+    of N = 1, as ``rollout --batch 1`` runs it), timed and advanced as ``_TimedLoop``."""
+
+    def __init__(self, policy_name: str, trajectory: Trajectory, ticks: int) -> None:
+        from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+        from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+        from trifinger_hrl.runtime.batch import BatchLoop
+
+        self.ticks = ticks
+        self.timer = TickTimer(ticks + 1)
+        self.loop = BatchLoop(
+            load_policy(policy_name, n=1, kinematics=ClosedFormKinematics()),
+            [trajectory],
+            BatchedMujocoPlatform([None]),
+            ticks + 1,  # the last tick sends no command: time one more
+            safety_config=SIMULATION_SAFETY,
+            timer=self.timer,
+        )
+
+    @property
+    def platform_s(self) -> np.ndarray:
+        return self.timer.platform_s[: self.ticks]
+
+    @property
+    def control_s(self) -> np.ndarray:
+        return self.timer.control_s[: self.ticks]
+
+    def advance(self, ticks: int) -> None:
+        self.loop.run(stop_k=self.loop.k + ticks)
+
+
+def _advance_in_turns(loops: list, ticks: int, progress: bool) -> None:
     """Run every loop for ``ticks``, taking turns every ``TURN_TICKS``."""
     bar = tqdm(total=len(loops) * ticks, unit="tick", unit_scale=True, disable=not progress)
     done = 0
@@ -143,15 +177,17 @@ def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> No
 def bench_backends(
     policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
 ) -> list[BackendThroughput]:
-    """Both simulator backends with the controller in the loop, in one process.
+    """Both simulator backends with the controller in the loop, in one process, and
+    MuJoCo's batched loop with one episode (``BATCH_OF_ONE``).
 
-    The backends take turns every ``TURN_TICKS`` (and the bare platforms, which only
-    hold still, likewise), so machine noise falls on both alike.
+    The loops take turns every ``TURN_TICKS`` (and the bare platforms, which only
+    hold still, likewise), so machine noise falls on all of them alike.
     """
     loops = {name: _TimedLoop(name, policy_name, trajectory, ticks) for name in SIMULATORS}
     bare = {name: _TimedLoop(name, None, trajectory, ticks) for name in SIMULATORS}
-    _advance_in_turns([*loops.values(), *bare.values()], ticks, progress)
-    return [
+    batch = _TimedBatchLoop(policy_name, trajectory, ticks)
+    _advance_in_turns([*loops.values(), batch, *bare.values()], ticks, progress)
+    results = [
         BackendThroughput(
             backend=name,
             ticks=ticks,
@@ -161,6 +197,16 @@ def bench_backends(
         )
         for name in SIMULATORS
     ]
+    results.append(
+        BackendThroughput(
+            backend=BATCH_OF_ONE,
+            ticks=ticks,
+            platform_mean_us=batch.platform_s.mean() * 1e6,
+            control_mean_us=batch.control_s.mean() * 1e6,
+            bare_platform_mean_us=None,
+        )
+    )
+    return results
 
 
 def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
@@ -168,18 +214,22 @@ def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
     rows = [
         f"bench --backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
         f"(means; the backends take turns every {TURN_TICKS} ticks)",
-        f"{'':10s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
+        f"{'':16s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
         f"{'bare platform [steps/s]':>25s}",
     ]
     for r in results:
+        bare = "–" if r.bare_steps_per_s is None else f"{r.bare_steps_per_s:.0f}"
         rows.append(
-            f"{r.backend:10s}{r.platform_mean_us:15.1f}{r.control_mean_us:14.1f}"
-            f"{r.loop_steps_per_s:16.0f}{r.bare_steps_per_s:25.0f}"
+            f"{r.backend:16s}{r.platform_mean_us:15.1f}{r.control_mean_us:14.1f}"
+            f"{r.loop_steps_per_s:16.0f}{bare:>25s}"
         )
-    pb, mj = by_name["pybullet"], by_name["mujoco"]
+    pb, mj, one = by_name["pybullet"], by_name["mujoco"], by_name[BATCH_OF_ONE]
     rows.append(
         f"speed-up mujoco / pybullet: {mj.loop_steps_per_s / pb.loop_steps_per_s:.1f}x with the "
         f"controller in the loop, {mj.bare_steps_per_s / pb.bare_steps_per_s:.1f}x platform alone"
+    )
+    rows.append(
+        f"batched loop of one / mujoco loop: {one.loop_steps_per_s / mj.loop_steps_per_s:.2f}x"
     )
     return "\n".join(rows)
 
