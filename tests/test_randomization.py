@@ -10,10 +10,12 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.randomized import (
+    HOLDABLE_RANDOMIZATION,
     NOMINAL,
     PERTURBED_DYNAMICS,
     TRAINING_RANDOMIZATION,
     DynamicsRanges,
+    cube_mass_and_mu,
 )
 
 
@@ -39,6 +41,17 @@ def test_draws_stay_within_their_ranges(ranges):
     assert max(delay) <= ranges.camera_delay_steps[1]
     if ranges is TRAINING_RANDOMIZATION:  # the whole range is used, ends included
         assert latency == {0, 1, 2, 3} and min(delay) == 70 and max(delay) == 110
+
+
+def test_holdable_cubes_have_a_tip_cube_friction_of_0_3_to_0_6():
+    rng = np.random.default_rng(0)
+    contacts = [cube_mass_and_mu(HOLDABLE_RANDOMIZATION.sample(rng)) for _ in range(2000)]
+    mass_kg, mu = np.array(contacts).T
+    assert 0.3 - 1e-12 <= mu.min() < 0.32 and 0.58 < mu.max() <= 0.6 + 1e-12
+    assert mass_kg.max() <= 1.4 * robot.CUBE_MASS_KG + 1e-12
+    # the shipped planners' ranges reach the cubes that cannot be held
+    training = [cube_mass_and_mu(TRAINING_RANDOMIZATION.sample(rng)) for _ in range(2000)]
+    assert np.array(training)[:, 1].min() < 0.2
 
 
 def test_bad_ranges_are_rejected():

@@ -26,8 +26,9 @@ class TrainOptions:
     dr_ranges: str = field(
         default="training",
         metadata={
-            "help": "with --dr: training (the shipped planners' ranges) or map (the "
-            "robustness map's cubes: mass ×0.6–1.8, friction ×0.5–1.0, noise σ 2 mm)"
+            "help": "with --dr: training (the shipped planners' ranges), map (the "
+            "robustness map's cubes: mass ×0.6–1.8, friction ×0.5–1.0, noise σ 2 mm) or "
+            "holdable (tip–cube μ 0.3–0.6, mass ×0.75–1.4, noise σ 2 mm)"
         },
     )
     backend: str = field(

@@ -104,8 +104,22 @@ MAP_RANDOMIZATION = DynamicsRanges(
     cube_friction_scale=(0.5, 1.0),
     position_noise_std_m=0.002,
 )
+#: Randomization over the cubes the motors can hold by side contacts at most positions
+#: (``trifinger-hrl capacity``: a tip–cube μ of 0.25 leaves a 132 g cube held at 0–60 %
+#: of them): tip–cube μ 0.3–0.6 (cube friction ×0.6–1.0, fingertip friction
+#: ×1.0–1.2), mass ×0.75–1.4, noise σ = 2 mm; the rest as ``TRAINING_RANDOMIZATION``.
+HOLDABLE_RANDOMIZATION = DynamicsRanges(
+    cube_mass_scale=(0.75, 1.4),
+    cube_friction_scale=(0.6, 1.0),
+    tip_friction_scale=(1.0, 1.2),
+    position_noise_std_m=0.002,
+)
 #: ``train --dr-ranges NAME``
-RANDOMIZATIONS = {"training": TRAINING_RANDOMIZATION, "map": MAP_RANDOMIZATION}
+RANDOMIZATIONS = {
+    "training": TRAINING_RANDOMIZATION,
+    "map": MAP_RANDOMIZATION,
+    "holdable": HOLDABLE_RANDOMIZATION,
+}
 #: The ablation's perturbed test dynamics: heavier or lighter, more slippery, noisier.
 PERTURBED_DYNAMICS = DynamicsRanges(
     cube_mass_scale=(0.75, 1.3),
