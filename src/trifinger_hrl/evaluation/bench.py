@@ -72,7 +72,7 @@ class BenchResult:
 def bench_policy(
     policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
 ) -> BenchResult:
-    loop = _TimedLoop("pybullet", policy_name, trajectory, ticks)
+    loop = _episode_loop("pybullet", policy_name, trajectory, ticks)
     _advance_in_turns([loop], ticks, progress)
     return BenchResult(
         policy_name, ticks, TickTimes.of(loop.control_s), TickTimes.of(loop.platform_s)
@@ -99,55 +99,11 @@ class BackendThroughput:
 
 
 class _TimedLoop:
-    """One platform's episode loop (``EpisodeLoop``) with its ``TickTimer``, advanced in
-    chunks so that loops can take turns; without a policy the platform holds still."""
+    """An episode loop (``EpisodeLoop``, or ``BatchLoop`` with one episode) with its
+    ``TickTimer``, advanced in chunks so that loops can take turns."""
 
-    def __init__(
-        self, kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
-    ) -> None:
-        policy = HoldPolicy() if policy_name is None else load_policy(policy_name)
-        self.timer = TickTimer(ticks)
-        self.loop = EpisodeLoop(
-            policy,
-            trajectory,
-            make_platform(kind),
-            ticks + 1,  # the last step of an episode sends no command: time one more
-            safety_config=SIMULATION_SAFETY,
-            score=False,
-            timer=self.timer,
-        )
-
-    @property
-    def platform_s(self) -> np.ndarray:
-        return self.timer.platform_s
-
-    @property
-    def control_s(self) -> np.ndarray:
-        return self.timer.control_s
-
-    def advance(self, ticks: int) -> None:
-        self.loop.run(stop_k=self.loop.k + ticks)
-
-
-class _TimedBatchLoop:
-    """One MuJoCo episode in the batched loop (``BatchLoop`` on a ``BatchedMujocoPlatform``
-    of N = 1, as ``rollout --batch 1`` runs it), timed and advanced as ``_TimedLoop``."""
-
-    def __init__(self, policy_name: str, trajectory: Trajectory, ticks: int) -> None:
-        from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-        from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-        from trifinger_hrl.runtime.batch import BatchLoop
-
-        self.ticks = ticks
-        self.timer = TickTimer(ticks + 1)
-        self.loop = BatchLoop(
-            load_policy(policy_name, n=1, kinematics=ClosedFormKinematics()),
-            [trajectory],
-            BatchedMujocoPlatform([None]),
-            ticks + 1,  # the last tick sends no command: time one more
-            safety_config=SIMULATION_SAFETY,
-            timer=self.timer,
-        )
+    def __init__(self, loop, timer: TickTimer, ticks: int) -> None:
+        self.loop, self.timer, self.ticks = loop, timer, ticks
 
     @property
     def platform_s(self) -> np.ndarray:
@@ -161,7 +117,44 @@ class _TimedBatchLoop:
         self.loop.run(stop_k=self.loop.k + ticks)
 
 
-def _advance_in_turns(loops: list, ticks: int, progress: bool) -> None:
+def _episode_loop(
+    kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
+) -> _TimedLoop:
+    """One platform's ``EpisodeLoop``; without a policy the platform holds still."""
+    policy = HoldPolicy() if policy_name is None else load_policy(policy_name)
+    timer = TickTimer(ticks)
+    loop = EpisodeLoop(
+        policy,
+        trajectory,
+        make_platform(kind),
+        ticks + 1,  # the last step of an episode sends no command: time one more
+        safety_config=SIMULATION_SAFETY,
+        score=False,
+        timer=timer,
+    )
+    return _TimedLoop(loop, timer, ticks)
+
+
+def _batch_of_one(policy_name: str, trajectory: Trajectory, ticks: int) -> _TimedLoop:
+    """MuJoCo's batched loop with one episode (``BatchLoop`` on a ``BatchedMujocoPlatform``
+    of N = 1), as ``rollout --batch 1`` runs it."""
+    from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+    from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
+    from trifinger_hrl.runtime.batch import BatchLoop
+
+    timer = TickTimer(ticks + 1)  # BatchLoop times its last tick too
+    loop = BatchLoop(
+        load_policy(policy_name, n=1, kinematics=ClosedFormKinematics()),
+        [trajectory],
+        BatchedMujocoPlatform([None]),
+        ticks + 1,  # the last tick sends no command: time one more
+        safety_config=SIMULATION_SAFETY,
+        timer=timer,
+    )
+    return _TimedLoop(loop, timer, ticks)
+
+
+def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> None:
     """Run every loop for ``ticks``, taking turns every ``TURN_TICKS``."""
     bar = tqdm(total=len(loops) * ticks, unit="tick", unit_scale=True, disable=not progress)
     done = 0
@@ -183,9 +176,9 @@ def bench_backends(
     The loops take turns every ``TURN_TICKS`` (and the bare platforms, which only
     hold still, likewise), so machine noise falls on all of them alike.
     """
-    loops = {name: _TimedLoop(name, policy_name, trajectory, ticks) for name in SIMULATORS}
-    bare = {name: _TimedLoop(name, None, trajectory, ticks) for name in SIMULATORS}
-    batch = _TimedBatchLoop(policy_name, trajectory, ticks)
+    loops = {name: _episode_loop(name, policy_name, trajectory, ticks) for name in SIMULATORS}
+    bare = {name: _episode_loop(name, None, trajectory, ticks) for name in SIMULATORS}
+    batch = _batch_of_one(policy_name, trajectory, ticks)
     _advance_in_turns([*loops.values(), batch, *bare.values()], ticks, progress)
     results = [
         BackendThroughput(
