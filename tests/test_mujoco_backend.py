@@ -269,18 +269,17 @@ def _bodies_within(model, body_pairs, distance_m, n_samples, seed=0):
 
     import mujoco
 
+    from trifinger_hrl.platform.mujoco_model import assign_collision_bits
+
     probe = copy.deepcopy(model)
     probe.geom_margin[:] = distance_m
     probe.geom_gap[:] = 0.0
-    partners = np.zeros(probe.nbody, dtype=np.int64)
+    partners = [0] * probe.nbody
     for a, b in body_pairs:
         a, b = probe.body(a).id, probe.body(b).id
         partners[a] |= 1 << b
         partners[b] |= 1 << a
-    for body in range(probe.nbody):
-        geoms = probe.geom_bodyid == body
-        probe.geom_contype[geoms] = probe.body_contype[body] = 1 << body
-        probe.geom_conaffinity[geoms] = probe.body_conaffinity[body] = partners[body]
+    assign_collision_bits(probe, partners)
     data = mujoco.MjData(probe)
     rng = np.random.default_rng(seed)
     near = set()

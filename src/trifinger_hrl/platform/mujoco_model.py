@@ -229,28 +229,37 @@ def _name_tips(spec, shape: TipShape) -> None:
             geom.quat = [1.0, 0.0, 0.0, 0.0]
 
 
+def assign_collision_bits(model, affinity) -> None:
+    """Give body b, and its geoms, ``contype`` bit b and ``conaffinity`` ``affinity[b]``
+    (the bits of the bodies it may touch). MuJoCo tests a pair of geoms when either's
+    ``contype`` shares a bit with the other's ``conaffinity``."""
+    if model.nbody > 31:
+        raise ValueError(f"one collision bit per body allows 31 bodies, not {model.nbody}")
+    for body in range(model.nbody):
+        geoms = model.geom_bodyid == body
+        model.geom_contype[geoms] = model.body_contype[body] = 1 << body
+        model.geom_conaffinity[geoms] = model.body_conaffinity[body] = affinity[body]
+
+
 def _filter_collisions(model, excluded_bodies) -> None:
     """Keep MuJoCo from testing the geoms of ``excluded_bodies`` against each other.
 
-    Each body gets its own bit b: it and its geoms have ``contype`` b and ``conaffinity``
-    the bits of every body they may touch. MuJoCo tests a pair when either geom's
-    ``contype`` shares a bit with the other's ``conaffinity``, so a pair is tested
-    exactly when neither body is excluded for the other. (An ``<exclude>`` in the
-    spec would do the same, but it keeps the compiler from fusing the URDF's fixed
-    links, and the unfused model steps differently.)
+    Each body may touch every body but those it is excluded with
+    (``assign_collision_bits``), so a pair is tested exactly when neither body is
+    excluded for the other. (An ``<exclude>`` in the spec would do the same, but it
+    keeps the compiler from fusing the URDF's fixed links, and the unfused model steps
+    differently.)
     """
-    if model.nbody > 31:
-        raise ValueError(f"one collision bit per body allows 31 bodies, not {model.nbody}")
     excluded = {(model.body(a).id, model.body(b).id) for a, b in excluded_bodies}
-    for body in range(model.nbody):
-        affinity = sum(
+    affinity = [
+        sum(
             1 << other
             for other in range(model.nbody)
             if (body, other) not in excluded and (other, body) not in excluded
         )
-        geoms = model.geom_bodyid == body
-        model.geom_contype[geoms] = model.body_contype[body] = 1 << body
-        model.geom_conaffinity[geoms] = model.body_conaffinity[body] = affinity
+        for body in range(model.nbody)
+    ]
+    assign_collision_bits(model, affinity)
 
 
 def build_model(physics: MujocoPhysics = NOMINAL_PHYSICS):
