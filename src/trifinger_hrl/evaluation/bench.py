@@ -102,16 +102,16 @@ class _TimedLoop:
     """An episode loop (``EpisodeLoop``, or ``BatchLoop`` with one episode) with its
     ``TickTimer``, advanced in chunks so that loops can take turns."""
 
-    def __init__(self, loop, timer: TickTimer, ticks: int) -> None:
-        self.loop, self.timer, self.ticks = loop, timer, ticks
+    def __init__(self, loop, timer: TickTimer) -> None:
+        self.loop, self.timer = loop, timer
 
     @property
     def platform_s(self) -> np.ndarray:
-        return self.timer.platform_s[: self.ticks]
+        return self.timer.platform_s
 
     @property
     def control_s(self) -> np.ndarray:
-        return self.timer.control_s[: self.ticks]
+        return self.timer.control_s
 
     def advance(self, ticks: int) -> None:
         self.loop.run(stop_k=self.loop.k + ticks)
@@ -132,7 +132,7 @@ def _episode_loop(
         score=False,
         timer=timer,
     )
-    return _TimedLoop(loop, timer, ticks)
+    return _TimedLoop(loop, timer)
 
 
 def _batch_of_one(policy_name: str, trajectory: Trajectory, ticks: int) -> _TimedLoop:
@@ -142,7 +142,7 @@ def _batch_of_one(policy_name: str, trajectory: Trajectory, ticks: int) -> _Time
     from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
     from trifinger_hrl.runtime.batch import BatchLoop
 
-    timer = TickTimer(ticks + 1)  # BatchLoop times its last tick too
+    timer = TickTimer(ticks)
     loop = BatchLoop(
         load_policy(policy_name, n=1, kinematics=ClosedFormKinematics()),
         [trajectory],
@@ -151,7 +151,7 @@ def _batch_of_one(policy_name: str, trajectory: Trajectory, ticks: int) -> _Time
         safety_config=SIMULATION_SAFETY,
         timer=timer,
     )
-    return _TimedLoop(loop, timer, ticks)
+    return _TimedLoop(loop, timer)
 
 
 def _advance_in_turns(loops: list[_TimedLoop], ticks: int, progress: bool) -> None:
@@ -180,26 +180,22 @@ def bench_backends(
     bare = {name: _episode_loop(name, None, trajectory, ticks) for name in SIMULATORS}
     batch = _batch_of_one(policy_name, trajectory, ticks)
     _advance_in_turns([*loops.values(), batch, *bare.values()], ticks, progress)
-    results = [
-        BackendThroughput(
-            backend=name,
-            ticks=ticks,
-            platform_mean_us=loops[name].platform_s.mean() * 1e6,
-            control_mean_us=loops[name].control_s.mean() * 1e6,
-            bare_platform_mean_us=bare[name].platform_s.mean() * 1e6,
-        )
-        for name in SIMULATORS
+    return [
+        *(_throughput(name, ticks, loops[name], bare[name]) for name in SIMULATORS),
+        _throughput(BATCH_OF_ONE, ticks, batch, None),
     ]
-    results.append(
-        BackendThroughput(
-            backend=BATCH_OF_ONE,
-            ticks=ticks,
-            platform_mean_us=batch.platform_s.mean() * 1e6,
-            control_mean_us=batch.control_s.mean() * 1e6,
-            bare_platform_mean_us=None,
-        )
+
+
+def _throughput(
+    name: str, ticks: int, loop: _TimedLoop, bare: _TimedLoop | None
+) -> BackendThroughput:
+    return BackendThroughput(
+        backend=name,
+        ticks=ticks,
+        platform_mean_us=loop.platform_s.mean() * 1e6,
+        control_mean_us=loop.control_s.mean() * 1e6,
+        bare_platform_mean_us=None if bare is None else bare.platform_s.mean() * 1e6,
     )
-    return results
 
 
 def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
