@@ -21,6 +21,7 @@ from trifinger_hrl.planner.batch_collect import (
     GaussianActor,
     RoundPlan,
     RoundRunner,
+    RoundWorker,
 )
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
@@ -152,6 +153,10 @@ def test_a_rounds_transitions_tile_each_episode():
         assert summary.score == results[i].score and np.isclose(summary.episode_return, returns)
     assert len(final.eval_episodes) == 1 and final.eval_episodes[0].score == results[2].score
     assert all(e < 2 for _, s in segments for e in s.transitions.episodes)  # none of row 2
+    # the evaluation row alone (train's final evaluation) scores what it scored beside them
+    worker = RoundWorker(PlannerEnvConfig(n_steps=31_000, backend="mujoco"), 10_000)
+    assert worker.evaluate((EpisodeDraw((5,)),), _zero_actor()) == final.eval_episodes
+    assert worker.evaluate((), _zero_actor()) == ()
 
 
 @pytest.mark.slow
@@ -234,7 +239,7 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     assert [int(row.split(",")[1]) for row in episodes[1:]] == list(range(1, int(stop) + 1))
     assert all(row.endswith(",94.0,0.5") for row in episodes[1:])  # --no-dr: the nominal cube
     evaluations = (out / "evaluations.csv").read_text().splitlines()
-    assert len(evaluations) == 1 + state["rounds"]
+    assert len(evaluations) == 1 + state["rounds"] + 1  # the header, each round, the end
     best = json.loads((out / "best.json").read_text())
     scores = [float(row.split(",")[1]) for row in evaluations[1:]]
     assert np.isclose(best["official_score"], max(scores), atol=0.1)
@@ -249,6 +254,33 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
         assert time.monotonic() < killed_at + 300, "Ray's processes outlived the trainer"
         time.sleep(1)
     shutil.rmtree(session_dirs.pop())  # a killed command cannot delete its session folder
+
+
+@pytest.mark.slow
+def test_the_final_model_is_evaluated_and_a_resumed_run_logs_an_unbroken_runs_rows(tmp_path):
+    """Stopped after 2 episodes and resumed to 4, a run logs the evaluations of one that
+    ran to 4: the models after 0, 2 and 4 episodes, each once. (SAC's updates after a
+    resume are not bit-identical to an unbroken run's, so only the models of the first
+    leg are compared by score.)"""
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    legs = {whole: ["4"], parts: ["2", "4"]}
+    for out, stops in legs.items():
+        for i, stop in enumerate(stops):
+            resume = ["--resume"] if i else []
+            proc = _train(out, "--envs", "2", "--episodes", stop, "--workers", "1", *resume)
+            assert proc.returncode == 0, proc.stderr
+    logged = {}
+    for out in legs:
+        rows = (out / "evaluations.csv").read_text().splitlines()
+        assert rows[0] == "step,official_score,wall_s,episodes"
+        logged[out] = [(int(episodes), step, float(score)) for step, score, _, episodes in
+                       (row.split(",") for row in rows[1:])]  # fmt: skip
+        assert [episodes for episodes, _, _ in logged[out]] == [0, 2, 4]
+        assert _state(out)["evaluated_at"] == 4
+        best = json.loads((out / "best.json").read_text())
+        assert best["episodes"] in (0, 2, 4)
+        assert round(best["official_score"], 1) == max(score for _, _, score in logged[out])
+    assert logged[parts][:2] == logged[whole][:2]
 
 
 def _session_dirs(pids) -> set[str]:

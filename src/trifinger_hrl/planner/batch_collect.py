@@ -261,3 +261,13 @@ class RoundWorker:
 
     def advance(self, actor: GaussianActor | None) -> Segment:
         return self._round.send(actor)
+
+    def evaluate(
+        self, draws: tuple[EpisodeDraw, ...], actor: NumpyActor
+    ) -> tuple[EpisodeSummary, ...]:
+        """A round of evaluation rows only, following ``actor``; their summaries."""
+        if not draws:
+            return ()
+        runner = RoundRunner(self.config, RoundPlan((), draws, None, actor, ()), self.kinematics)
+        *_, final = runner.segments(self.sync_ticks)  # no training rows: no actor to send
+        return final.eval_episodes

@@ -15,6 +15,12 @@ then the checkpoint (``checkpoint/``: model, replay buffer, ``state.json``) is
 replaced atomically. A kill or Ctrl-C loses at most the round in progress, and
 ``--resume`` starts the next round from the checkpoint.
 
+Once the budget is spent, the final model gets an evaluation of its own (the same
+seeds, no training rows), so the model the last round trained can become
+``best_model``. ``state["evaluated_at"]`` keeps the episode count of the model last
+evaluated: a run resumed with a larger budget does not evaluate that model again, and
+its ``evaluations.csv`` has the rows of a run that was never stopped.
+
 Training episode ``e`` of a run with ``--seed s`` draws its trajectory and dynamics from
 ``default_rng([s, e])`` (``draw_episode``), evaluation seed ``v`` from
 ``default_rng(v)`` as ``HighLevelEnv.reset(seed=v)`` does, so a resumed run sees the
@@ -70,7 +76,8 @@ def _split(items: tuple, parts: int) -> list[tuple]:
 
 
 def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Path, log) -> None:
-    """Run rounds until the budget (``--episodes``, else ``--steps`` decisions) is spent.
+    """Run rounds until the budget (``--episodes``, else ``--steps`` decisions) is spent,
+    then evaluate the final model unless that was done already.
 
     ``state`` holds ``episodes``, ``steps`` (decisions), ``rounds``, ``best_score`` and
     ``wall_s``; ``checkpoint.save(model, state)`` and the ``log`` callbacks (``episode``,
@@ -98,31 +105,71 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
             segments, snapshot = _run_round(options, model, state, group)
             state["wall_s"] = wall0 + time.perf_counter() - started
             train_scores = [e.score for s in segments for e in s.train_episodes]
-            trained_on = state["episodes"]  # episodes behind the model the evaluation followed
             for summary in (e for s in segments for e in s.train_episodes):
                 state["episodes"] += 1
                 log.episode(state, summary)
             eval_scores = [e.score for s in segments for e in s.eval_episodes]
-            if eval_scores:
-                score = float(np.mean(eval_scores))
-                log.evaluation(state, score, trained_on)
-                if state["best_score"] is None or score > state["best_score"]:
-                    state["best_score"] = score
-                    log.best(score, trained_on, snapshot.model_zip, snapshot.actor)
+            _record_evaluation(state, eval_scores, snapshot, log)
             state["rounds"] += 1
             model.logger.record("rollout/official_score", float(np.mean(train_scores)))
             model.logger.dump(state["steps"])
             checkpoint.save(model, state)
             bar.update(progress() - bar.n)
             bar.set_postfix(round=state["rounds"], mean_score=f"{np.mean(train_scores):.0f}")
+        if _needs_evaluation(state, options):
+            bar.set_postfix_str("evaluating the final model")
+            snapshot = _snapshot(model, state)
+            eval_scores = _evaluate(options, snapshot, group)
+            state["wall_s"] = wall0 + time.perf_counter() - started
+            _record_evaluation(state, eval_scores, snapshot, log)
+            checkpoint.save(model, state)
+
+
+def _needs_evaluation(state: dict, options: TrainOptions) -> bool:
+    """Whether the model as it is now has not been evaluated yet."""
+    return bool(options.eval_seed_list()) and state.get("evaluated_at") != state["episodes"]
+
+
+def _record_evaluation(state: dict, scores: list[float], snapshot: _Snapshot, log) -> None:
+    """One ``evaluations.csv`` row for the model of ``snapshot`` (none without scores);
+    it becomes ``best_model`` if it is the best so far."""
+    if not scores:
+        return
+    score = float(np.mean(scores))
+    log.evaluation(state, score, snapshot.episodes, snapshot.steps)
+    state["evaluated_at"] = snapshot.episodes
+    if state["best_score"] is None or score > state["best_score"]:
+        state["best_score"] = score
+        log.best(score, snapshot.episodes, snapshot.model_zip, snapshot.actor)
 
 
 @dataclass(frozen=True)
 class _Snapshot:
-    """The model as it was when a round started: what its evaluation rows followed."""
+    """The model as it was when a round started (or training ended): what its
+    evaluation rows followed."""
 
     model_zip: bytes  # ``SAC.save``'s bytes
     actor: NumpyActor  # its deterministic actor
+    episodes: int  # training episodes behind it
+    steps: int  # decisions behind it
+
+
+def _snapshot(model, state: dict) -> _Snapshot:
+    saved = io.BytesIO()
+    model.save(saved)
+    return _Snapshot(saved.getvalue(), export_actor(model), state["episodes"], state["steps"])
+
+
+def _eval_draws(options: TrainOptions) -> tuple[EpisodeDraw, ...]:
+    return tuple(EpisodeDraw((seed,)) for seed in options.eval_seed_list())
+
+
+def _evaluate(options: TrainOptions, snapshot: _Snapshot, workers: ActorGroup) -> list[float]:
+    """The scores of the evaluation rows alone, following ``snapshot``'s actor (each
+    episode scores what it scores beside the training rows of a round)."""
+    shares = _split(_eval_draws(options), len(workers))
+    results = workers.call("evaluate", [(share, snapshot.actor) for share in shares])
+    return [e.score for summaries in results for e in summaries]
 
 
 def _run_round(
@@ -134,10 +181,8 @@ def _run_round(
     """
     first, n_workers = state["episodes"], len(workers)
     draws = tuple(EpisodeDraw((options.seed, e)) for e in range(first, first + options.envs))
-    eval_draws = tuple(EpisodeDraw((seed,)) for seed in options.eval_seed_list())
-    saved = io.BytesIO()
-    model.save(saved)
-    snapshot = _Snapshot(saved.getvalue(), export_actor(model))
+    eval_draws = _eval_draws(options) if _needs_evaluation(state, options) else ()
+    snapshot = _snapshot(model, state)
     shares = zip(_split(draws, n_workers), _split(eval_draws, n_workers), strict=True)
     actor = _acting(model, state, options)
     plans = [

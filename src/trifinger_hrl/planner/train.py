@@ -193,12 +193,13 @@ class _RunLog:
             },
         )
 
-    def evaluation(self, state: dict, score: float, trained_on: int) -> None:
-        """A round's evaluation, of the model trained on ``trained_on`` episodes."""
+    def evaluation(self, state: dict, score: float, trained_on: int, trained_steps: int) -> None:
+        """An evaluation of the model trained on ``trained_on`` episodes (``trained_steps``
+        decisions)."""
         _append_csv(
             self.out / "evaluations.csv",
             {
-                "step": state["steps"],
+                "step": trained_steps,
                 "official_score": round(score, 1),
                 "wall_s": round(state["wall_s"], 1),
                 "episodes": trained_on,
