@@ -143,6 +143,9 @@ def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
     # the batched loop's platform is not timed holding still
     assert all(float(value) > 0 for value in rows["mujoco-batch-1"][1:4])
     assert rows["mujoco-batch-1"][4] == "–"
+    for row in rows["pybullet"], rows["mujoco"], rows["mujoco-batch-1"]:
+        platform_us, control_us, loop_steps_per_s = map(float, row[1:4])
+        assert loop_steps_per_s < 1e6 / (platform_us + control_us)  # whole ticks: more
     assert "speed-up mujoco / pybullet" in proc.stdout
     ratio = proc.stdout.strip().splitlines()[-1]
     assert ratio.startswith("batched loop of one / mujoco loop:") and ratio.endswith("x")

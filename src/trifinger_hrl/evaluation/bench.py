@@ -6,9 +6,11 @@ Every tick is timed twice with ``perf_counter``: the platform step
 in the same process at the same time, so machine noise affects them alike and
 their ratio is meaningful. ``bench_backends`` times PyBullet and MuJoCo the same
 way, their loops taking turns, beside MuJoCo's batched loop with one episode
-(``rollout --batch 1``). ``bench_batch`` times N MuJoCo episodes in lockstep
-(``run_batch``) and, every ``TURN_TICKS``, ``mj_step`` alone on copies of the same
-episodes' states: the physics' own cost, the ceiling of any controller.
+(``rollout --batch 1``); its loop speed is the loop's whole wall time, which also
+holds each loop's own bookkeeping (the scored pose, the saturation counts).
+``bench_batch`` times N MuJoCo episodes in lockstep (``run_batch``) and, every
+``TURN_TICKS``, ``mj_step`` alone on copies of the same episodes' states: the physics'
+own cost, the ceiling of any controller.
 """
 
 from __future__ import annotations
@@ -87,11 +89,12 @@ class BackendThroughput:
     ticks: int
     platform_mean_us: float  # append_desired_action + reading the observations
     control_mean_us: float  # safety layer + policy.act + to_platform_action
+    loop_mean_us: float  # the whole tick: the loop's wall time ÷ ticks (bookkeeping included)
     bare_platform_mean_us: float | None  # the platform alone, holding still (None: not timed)
 
     @property
     def loop_steps_per_s(self) -> float:
-        return 1e6 / (self.platform_mean_us + self.control_mean_us)
+        return 1e6 / self.loop_mean_us
 
     @property
     def bare_steps_per_s(self) -> float | None:
@@ -100,10 +103,12 @@ class BackendThroughput:
 
 class _TimedLoop:
     """An episode loop (``EpisodeLoop``, or ``BatchLoop`` with one episode) with its
-    ``TickTimer``, advanced in chunks so that loops can take turns."""
+    ``TickTimer``, advanced in chunks so that loops can take turns; ``wall_s`` is the
+    time spent in its turns, every part of its ticks included."""
 
     def __init__(self, loop, timer: TickTimer) -> None:
         self.loop, self.timer = loop, timer
+        self.wall_s = 0.0
 
     @property
     def platform_s(self) -> np.ndarray:
@@ -114,7 +119,9 @@ class _TimedLoop:
         return self.timer.control_s
 
     def advance(self, ticks: int) -> None:
+        start = time.perf_counter()
         self.loop.run(stop_k=self.loop.k + ticks)
+        self.wall_s += time.perf_counter() - start
 
 
 def _episode_loop(
@@ -194,6 +201,7 @@ def _throughput(
         ticks=ticks,
         platform_mean_us=loop.platform_s.mean() * 1e6,
         control_mean_us=loop.control_s.mean() * 1e6,
+        loop_mean_us=loop.wall_s / ticks * 1e6,
         bare_platform_mean_us=None if bare is None else bare.platform_s.mean() * 1e6,
     )
 
@@ -202,7 +210,7 @@ def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
     by_name = {r.backend: r for r in results}
     rows = [
         f"bench --backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
-        f"(means; the backends take turns every {TURN_TICKS} ticks)",
+        f"(means; the backends take turns every {TURN_TICKS} ticks; loop: whole ticks)",
         f"{'':16s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
         f"{'bare platform [steps/s]':>25s}",
     ]
