@@ -257,11 +257,10 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
 
 
 @pytest.mark.slow
-def test_the_final_model_is_evaluated_and_a_resumed_run_logs_an_unbroken_runs_rows(tmp_path):
-    """Stopped after 2 episodes and resumed to 4, a run logs the evaluations of one that
-    ran to 4: the models after 0, 2 and 4 episodes, each once. (SAC's updates after a
-    resume are not bit-identical to an unbroken run's, so only the models of the first
-    leg are compared by score.)"""
+def test_the_final_model_is_evaluated_and_a_resumed_run_is_an_unbroken_one(tmp_path):
+    """Stopped after 2 episodes and resumed to 4, a run logs what one that ran to 4 logs:
+    the models after 0, 2 and 4 episodes evaluated once each, the same scores, the same
+    best model (the checkpoint keeps the trainer's random generators)."""
     whole, parts = tmp_path / "whole", tmp_path / "parts"
     legs = {whole: ["4"], parts: ["2", "4"]}
     for out, stops in legs.items():
@@ -273,14 +272,17 @@ def test_the_final_model_is_evaluated_and_a_resumed_run_logs_an_unbroken_runs_ro
     for out in legs:
         rows = (out / "evaluations.csv").read_text().splitlines()
         assert rows[0] == "step,official_score,wall_s,episodes"
-        logged[out] = [(int(episodes), step, float(score)) for step, score, _, episodes in
+        logged[out] = [(step, score, episodes) for step, score, _, episodes in
                        (row.split(",") for row in rows[1:])]  # fmt: skip
-        assert [episodes for episodes, _, _ in logged[out]] == [0, 2, 4]
+        assert [int(episodes) for _, _, episodes in logged[out]] == [0, 2, 4]
         assert _state(out)["evaluated_at"] == 4
-        best = json.loads((out / "best.json").read_text())
-        assert best["episodes"] in (0, 2, 4)
-        assert round(best["official_score"], 1) == max(score for _, _, score in logged[out])
-    assert logged[parts][:2] == logged[whole][:2]
+    assert logged[parts] == logged[whole]
+    best = [json.loads((out / "best.json").read_text()) for out in legs]
+    assert best[0] == best[1]
+    final = [(out / "checkpoint" / "model.zip") for out in legs]
+    observation = np.linspace(-1, 1, OBS_DIM).astype(np.float32)
+    actions = [load_policy(f"sac:{path}").planner(observation) for path in final]
+    assert np.array_equal(actions[0], actions[1])
 
 
 def _session_dirs(pids) -> set[str]:

@@ -2,7 +2,7 @@
 
 Output folder::
 
-    OUT/checkpoint/model.zip, replay_buffer.pkl, state.json   (written after every step)
+    OUT/checkpoint/model.zip, replay_buffer.pkl, rng.pkl, state.json  (after every step)
     OUT/best_model.zip, OUT/best.json                         (best periodic evaluation)
     OUT/best_model.npz    its actor for numpy (``numpy_actor``), as ``sac:PATH`` takes it
     OUT/episodes.csv      one row per training episode (paper reward, official score, drops)
@@ -11,7 +11,8 @@ Output folder::
 
 Every file is replaced atomically, so a kill at any moment leaves the last
 complete checkpoint; ``--resume`` continues from it with the replay buffer, the
-step count and the best score. Ctrl-C saves a checkpoint before exiting.
+step count, the best score and the trainer's random generators. Ctrl-C saves a
+checkpoint before exiting.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import pickle
 import time
 from pathlib import Path
 
@@ -84,22 +86,43 @@ def _save_best(model, out: Path) -> None:
 
 
 class _Checkpoint:
+    """``checkpoint/``: the model, its replay buffer, ``state.json`` and the trainer's
+    random generators (``rng.pkl``: torch's and numpy's global ones, which SAC's updates
+    and SB3's replay-buffer sampling draw from)."""
+
     def __init__(self, out: Path) -> None:
         self.dir = out / "checkpoint"
         self.model = self.dir / "model.zip"
         self.buffer = self.dir / "replay_buffer.pkl"
         self.state = self.dir / "state.json"
+        self.rng = self.dir / "rng.pkl"
 
     def exists(self) -> bool:
         return self.model.is_file() and self.buffer.is_file() and self.state.is_file()
 
     def save(self, model, state: dict) -> None:
+        import torch
+
         self.dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(self.model, suffix=".zip") as tmp:
             model.save(tmp)
         with atomic_path(self.buffer, suffix=".pkl") as tmp:
             model.save_replay_buffer(tmp)
+        with atomic_path(self.rng, suffix=".pkl") as tmp:
+            rng = {"torch": torch.get_rng_state(), "numpy": np.random.get_state()}
+            Path(tmp).write_bytes(pickle.dumps(rng))
         _write_json_atomic(self.state, state)
+
+    def restore_rng(self) -> None:
+        """Continue the generators where the checkpoint left them (``SAC.load`` seeds
+        them afresh); a checkpoint written before they were kept has none."""
+        import torch
+
+        if not self.rng.is_file():
+            return
+        rng = pickle.loads(self.rng.read_bytes())
+        torch.set_rng_state(rng["torch"])
+        np.random.set_state(rng["numpy"])
 
 
 def _resumed_options(
@@ -130,6 +153,7 @@ def _sac_model(SAC, configure, options: TrainOptions, env, checkpoint: _Checkpoi
     if options.resume:
         model = SAC.load(checkpoint.model, env=env, device="cpu")
         model.load_replay_buffer(checkpoint.buffer)
+        checkpoint.restore_rng()
     else:
         model = SAC(
             "MlpPolicy",
