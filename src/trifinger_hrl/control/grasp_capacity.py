@@ -28,8 +28,10 @@ from trifinger_hrl.control.grasp_qp import (
     motor_constraints,
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.geometry import Contacts, rot_z
 
 GRAVITY_MPS2 = 9.81
+REACH_TOLERANCE_M = 1e-3  # inverse kinematics leaves a tip further off: out of reach
 _UNBOUNDED_NORMAL_N = 1e3  # no cap on the normal force but the motors'
 
 
@@ -38,6 +40,24 @@ class Capacity:
     holdable_mass_kg: float  # 0 when nothing can be held (a finger's gravity alone is over)
     tip_pos_error_m: float  # how far inverse kinematics left the tips from the contacts
     forces_world_N: np.ndarray  # (3, 3) the forces at the optimum
+
+    @property
+    def reached(self) -> bool:
+        """The fingertips reach the contacts (within ``REACH_TOLERANCE_M``)."""
+        return self.tip_pos_error_m < REACH_TOLERANCE_M
+
+
+def contacts_capacity(
+    kinematics: TriFingerKinematics,
+    contacts: Contacts,
+    cube_pos_world_m: np.ndarray,
+    yaw_rad: float,
+    friction_coefficient: float,
+) -> Capacity:
+    """``holdable_mass`` of ``contacts`` (in the cube's working frame) on a cube at
+    ``cube_pos_world_m`` [m] turned by ``yaw_rad`` about the vertical."""
+    points, outward = contacts.in_world(np.asarray(cube_pos_world_m, float), rot_z(yaw_rad))
+    return holdable_mass(kinematics, points, -outward, cube_pos_world_m, friction_coefficient)
 
 
 def holdable_mass(

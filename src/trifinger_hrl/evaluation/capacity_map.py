@@ -19,9 +19,8 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
-from trifinger_hrl.control.grasp_capacity import holdable_mass
+from trifinger_hrl.control.grasp_capacity import contacts_capacity
 from trifinger_hrl.control.kinematics import TriFingerKinematics
-from trifinger_hrl.geometry import rot_z
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 
 #: tip–cube μ: nominal (cube 1.0 × tip 0.5 in both simulators), cube friction ×0.75, ×0.5
@@ -30,7 +29,6 @@ HEIGHTS_M = (robot.CUBE_WIDTH_M / 2 + 0.001, 0.065, robot.GOAL_MAX_HEIGHT_M)
 RADII_M = (0.0, 0.05, 0.10, robot.GOAL_MAX_XY_RADIUS_M)
 HEADINGS_RAD = tuple(np.deg2rad(np.arange(0, 360, 45)))
 MASS_SCALES = (1.0, 1.4, 1.8)
-REACH_TOLERANCE_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -90,10 +88,8 @@ def cube_positions(height_m: float) -> list[np.ndarray]:
 
 def _mass_kg(kinematics, center, action, mu) -> float:
     """Holdable mass, or NaN where inverse kinematics leaves a tip over 1 mm off."""
-    contacts = contacts_from_action(action, 0.0)
-    points, outward = contacts.in_world(center, rot_z(0.0))
-    capacity = holdable_mass(kinematics, points, -outward, center, mu)
-    return capacity.holdable_mass_kg if capacity.tip_pos_error_m < REACH_TOLERANCE_M else math.nan
+    capacity = contacts_capacity(kinematics, contacts_from_action(action, 0.0), center, 0.0, mu)
+    return capacity.holdable_mass_kg if capacity.reached else math.nan
 
 
 def _best_mass_kg(kinematics, center, actions, mu) -> float:

@@ -21,15 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from trifinger_hrl.control.grasp_capacity import holdable_mass
+from trifinger_hrl.control.grasp_capacity import contacts_capacity
 from trifinger_hrl.control.kinematics import TriFingerKinematics
 from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
-from trifinger_hrl.geometry import rot_z
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 from trifinger_hrl.platform.randomized import cube_mass_and_mu
 
 MARGIN_EDGES = (0.0, 1.0, 1.25, 1.5, 2.0, math.inf)
-REACH_TOLERANCE_M = 1e-3  # a goal where inverse kinematics leaves a tip further off: margin 0
 
 
 class MarginReportError(ValueError):
@@ -75,9 +73,7 @@ def segment_margins(path: str | Path) -> list[SegmentMargin]:
         mass_kg, mu = cube_mass_and_mu(episode_dynamics(dynamics, seed))
         for segment in episode["segments"]:
             goal = np.asarray(segment["goal_world_m"], dtype=float)
-            points, outward = contacts.in_world(goal, rot_z(0.0))
-            capacity = holdable_mass(kinematics, points, -outward, goal, mu)
-            reached = capacity.tip_pos_error_m < REACH_TOLERANCE_M
+            capacity = contacts_capacity(kinematics, contacts, goal, 0.0, mu)
             margins.append(
                 SegmentMargin(
                     seed=seed,
@@ -85,7 +81,7 @@ def segment_margins(path: str | Path) -> list[SegmentMargin]:
                     goal_world_m=tuple(float(v) for v in goal),
                     cube_mass_kg=mass_kg,
                     tip_cube_mu=mu,
-                    holdable_mass_kg=capacity.holdable_mass_kg if reached else 0.0,
+                    holdable_mass_kg=capacity.holdable_mass_kg if capacity.reached else 0.0,
                     drops=int(segment["drops"] or 0),
                 )
             )

@@ -19,6 +19,10 @@ that keeps every contact on its finger's home face, up to ±1.5 cm sideways and
 ±1 cm in height. The full space also reaches the neighbouring faces; in the first
 training runs its random contacts dropped the cube so often that 150 decisions
 taught nothing (deterministic evaluation −30 814, see README).
+
+With ``SkillConfig.regrasp_candidates`` > 0 (off by default), a grasp after a drop
+takes the strongest of the planner's contacts and that many fixed candidates over the
+whole contact space instead (``strong_regrasp``).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from trifinger_hrl.planner.contact_space import (
 )
 from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
+from trifinger_hrl.planner.strong_regrasp import StrongestContacts
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.runtime.policy import Policy
@@ -81,7 +86,13 @@ class ContactPlannerPolicy(Policy):
     ) -> None:
         super().__init__()
         self.n = n
-        self.skills = GraspAndCarry(self._choose_contacts, config or SkillConfig(), kinematics, n)
+        config = config or SkillConfig()
+        self.skills = GraspAndCarry(self._choose_contacts, config, kinematics, n)
+        self._regrasp = None  # re-grasps after a drop take the planner's contacts
+        if config.regrasp_candidates:
+            self._regrasp = StrongestContacts(
+                config.regrasp_candidates, config.qp.friction_coefficient
+            )
         self.planner = planner
         self.name = name or self.name
         self.actions = np.zeros((n, ACTION_DIM))
@@ -182,7 +193,10 @@ class ContactPlannerPolicy(Policy):
         return commands
 
     def _choose_contacts(self, episode: int, view: CubeView) -> Contacts:
-        return contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
+        planned = contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
+        if self._regrasp is None or not self.skills.drops[episode]:
+            return planned
+        return self._regrasp.choose(planned, view)
 
 
 def sb3_planner(model) -> Planner:

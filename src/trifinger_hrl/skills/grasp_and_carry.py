@@ -103,6 +103,7 @@ class SkillConfig:
     integral_limit_m: float = 0.02
     qp_period_ticks: int = 10  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 100 Hz
     replan_after_pause_s: float = 0.05  # not stepped this long (a safety hold): re-plan
+    regrasp_candidates: int = 0  # after a drop: the strongest of the planner's and these many
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
@@ -114,6 +115,8 @@ class SkillConfig:
         check_durations("approach_leg_s", self.approach_leg_s)
         check_durations("grasp_s", self.grasp_s)
         check_durations("release_s", self.release_s)
+        if self.regrasp_candidates < 0:
+            raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
 
     def with_settings(self, settings: Sequence[str]) -> SkillConfig:
         """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.
