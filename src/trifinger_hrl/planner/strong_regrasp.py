@@ -7,10 +7,10 @@ pose as the camera last saw it: ``control.grasp_capacity``'s heaviest cube that 
 torque limits let the fingers hold still, at the grasp QP's friction coefficient,
 among the contacts the fingertips reach. The planner's contacts win ties.
 
-Cost: one small linear programme per candidate (scipy's HiGHS, about 3–4 ms each on the
-project's machine), once per re-grasp: about 0.2 s for 64 candidates. That is nothing
-in a simulated episode, but it would stall the real robot's 1 kHz tick, so the setting
-is off by default.
+Cost: one inverse kinematics (pinocchio) and one small linear programme (scipy's HiGHS)
+per candidate, 3–6 ms together on the project's machine, once per re-grasp: 0.2–0.4 s
+for 64 candidates. That is little in a simulated episode, but it would stall the real
+robot's 1 kHz tick, so the setting is off by default.
 """
 
 from __future__ import annotations
