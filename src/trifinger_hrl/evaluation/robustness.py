@@ -516,10 +516,12 @@ def plot_robustness(report: RobustnessReport, path: str | Path) -> Path:
     bar.formatter.set_useOffset(False)
     fig.colorbar(bottom, ax=axes[1, :], label="cube drops per episode")
     framed = 0.0 in grid.noise_mm and 1.0 in grid.mass_scales and 1.0 in grid.friction_scales
+    settings = "".join(f"\n--set {s}" for s in grid.settings)  # one line each, under the title
     fig.suptitle(
         f"Robustness of '{grid.policy}' on {grid.backend}: N = {grid.n} trajectories per cell, "
         f"{grid.n_steps} steps each\nσ: camera tracking noise per axis, unclipped"
-        + ("; framed: the nominal cube" if framed else ""),
+        + ("; framed: the nominal cube" if framed else "")
+        + settings,
         fontsize=11,
     )
     path.parent.mkdir(parents=True, exist_ok=True)
