@@ -46,6 +46,11 @@ class Capacity:
         """The fingertips reach the contacts (within ``REACH_TOLERANCE_M``)."""
         return self.tip_pos_error_m < REACH_TOLERANCE_M
 
+    @property
+    def reached_mass_kg(self) -> float:
+        """``holdable_mass_kg`` where the tips reach the contacts, else 0."""
+        return self.holdable_mass_kg if self.reached else 0.0
+
 
 def contacts_capacity(
     kinematics: TriFingerKinematics,

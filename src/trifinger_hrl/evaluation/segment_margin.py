@@ -81,7 +81,7 @@ def segment_margins(path: str | Path) -> list[SegmentMargin]:
                     goal_world_m=tuple(float(v) for v in goal),
                     cube_mass_kg=mass_kg,
                     tip_cube_mu=mu,
-                    holdable_mass_kg=capacity.holdable_mass_kg if capacity.reached else 0.0,
+                    holdable_mass_kg=capacity.reached_mass_kg,
                     drops=int(segment["drops"] or 0),
                 )
             )

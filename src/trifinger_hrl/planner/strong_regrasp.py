@@ -41,14 +41,13 @@ class StrongestContacts:
         """Holdable mass [kg] of ``contacts`` at the cube's pose; 0 out of reach."""
         if self._kinematics is None:
             self._kinematics = TriFingerKinematics()
-        capacity = contacts_capacity(
+        return contacts_capacity(
             self._kinematics,
             contacts,
             view.position_world_m,
             view.yaw_rad,
             self.friction_coefficient,
-        )
-        return capacity.holdable_mass_kg if capacity.reached else 0.0
+        ).reached_mass_kg
 
     def choose(self, planned: Contacts, view: CubeView) -> Contacts:
         """The strongest of ``planned`` and the candidates (``planned`` on a tie)."""
