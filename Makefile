@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate train train-mujoco ablation sweep robustness standin lint clean
+.PHONY: venv demo test eval bench calibrate regrasp-table train train-mujoco ablation sweep robustness standin lint clean
 
 venv: $(STAMP)
 
@@ -32,6 +32,10 @@ bench: venv
 # MuJoCo against PyBullet on the same commands (table and plot in calibration/).
 calibrate: venv
 	$(BIN)/trifinger-hrl calibrate --out calibration
+
+# The re-grasp table shipped in the package (docs/robustness.md; ~20 min on 2 cores).
+regrasp-table: venv
+	$(BIN)/trifinger-hrl regrasp-table --workers 2 --out src/trifinger_hrl/models/regrasp_table.npz
 
 # The two shipped planners (run side by side, one core each; see README "Results").
 train: venv

@@ -1,5 +1,5 @@
 """``trifinger-hrl``: demo, evaluate, robustness, arena-map, drops, ablation, sweep, capacity,
-train, export-actor, replay, run, plot-log, bench, calibrate, figures.
+regrasp-table, train, export-actor, replay, run, plot-log, bench, calibrate, figures.
 
 Bad input (a trajectory, a policy name, a path) gets one line on stderr and exit
 code 2, before any episode starts or any file is written.
@@ -500,6 +500,48 @@ def cmd_capacity(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_regrasp_table(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from trifinger_hrl.parallel import local_workers, run_tasks
+    from trifinger_hrl.planner.regrasp_table import (
+        SHIPPED_TABLE,
+        RegraspGrid,
+        RegraspTable,
+        RegraspTableError,
+        check_lookup,
+    )
+
+    if args.check is not None:
+        if args.check < 1:
+            raise CliInputError(f"--check must be ≥ 1, got {args.check}")
+        try:
+            table = RegraspTable.load(Path(args.table) if args.table else SHIPPED_TABLE)
+        except RegraspTableError as err:
+            raise CliInputError(str(err)) from None
+        print(check_lookup(table, args.check, args.seed).summary())
+        return 0
+    if args.candidates < 1:
+        raise CliInputError(f"--candidates must be ≥ 1, got {args.candidates}")
+    grid = RegraspGrid()
+    columns = len(grid.columns())
+    workers = local_workers(args.workers, columns)
+    with tqdm(total=columns, unit="position") as bar:
+
+        def run(function, calls):
+            for result in run_tasks(function, calls, workers):
+                bar.update()
+                yield result
+
+        table = RegraspTable.build(grid, args.candidates, run=run)
+    out = Path(args.out)
+    table.save(out)
+    held = (table.capacity_kg.max(axis=3) > 0).mean()
+    print(f"{out}: {columns} positions × {len(table.yaw_rad)} yaws × {args.candidates} "
+          f"candidates; some candidate holds at {held:.0%} of the grid's nodes")
+    return 0
+
+
 def _segment_margins(reports: list[str], out: Path) -> int:
     """``capacity --report``: each goal segment's static margin against its drops."""
     from trifinger_hrl.atomic import write_text_atomic
@@ -839,6 +881,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cap.add_argument("--out", default="capacity", help="output folder (default capacity/)")
     cap.set_defaults(func=cmd_capacity)
+
+    rg = sub.add_parser(
+        "regrasp-table", help="the re-grasp contacts' capacities over cube poses on the table"
+    )
+    rg.add_argument("--candidates", type=int, default=64, help="candidate contacts (default 64)")
+    rg.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    rg.add_argument(
+        "--out", default="regrasp_table.npz", help="output file (default regrasp_table.npz)"
+    )
+    rg.add_argument(
+        "--check",
+        type=int,
+        metavar="N",
+        help="instead: the look-up against an exact search at N random poses on the table",
+    )
+    rg.add_argument("--table", help="with --check: the table file (default: the shipped one)")
+    rg.add_argument("--seed", type=int, default=0, help="with --check: seed of the poses")
+    rg.set_defaults(func=cmd_regrasp_table)
 
     tr = sub.add_parser("train", help="train the SAC contact planner (resumable)")
     _add_dataclass_options(tr, TrainOptions)

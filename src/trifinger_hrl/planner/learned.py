@@ -22,7 +22,9 @@ taught nothing (deterministic evaluation −30 814, see README).
 
 With ``SkillConfig.regrasp_candidates`` > 0 (off by default), a grasp after a drop
 takes the strongest of the planner's contacts and that many fixed candidates over the
-whole contact space instead (``strong_regrasp``).
+whole contact space instead (``strong_regrasp``). With ``SkillConfig.regrasp_table``
+(off by default) it takes the strongest of the shipped table's candidates around the
+cube's pose, looked up in microseconds (``regrasp_table``).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from trifinger_hrl.planner.contact_space import (
 )
 from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
+from trifinger_hrl.planner.regrasp_table import shipped_table
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
@@ -93,6 +96,8 @@ class ContactPlannerPolicy(Policy):
             self._regrasp = StrongestContacts(
                 config.regrasp_candidates, config.qp.friction_coefficient
             )
+        elif config.regrasp_table:
+            self._regrasp = shipped_table()
         self.planner = planner
         self.name = name or self.name
         self.actions = np.zeros((n, ACTION_DIM))

@@ -104,6 +104,7 @@ class SkillConfig:
     qp_period_ticks: int = 10  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 100 Hz
     replan_after_pause_s: float = 0.05  # not stepped this long (a safety hold): re-plan
     regrasp_candidates: int = 0  # after a drop: the strongest of the planner's and these many
+    regrasp_table: bool = False  # after a drop: the strongest candidate, looked up
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
@@ -117,6 +118,8 @@ class SkillConfig:
         check_durations("release_s", self.release_s)
         if self.regrasp_candidates < 0:
             raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
+        if self.regrasp_candidates and self.regrasp_table:
+            raise ValueError("regrasp_candidates and regrasp_table are two ways to re-grasp: pick one")
 
     def with_settings(self, settings: Sequence[str]) -> SkillConfig:
         """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.

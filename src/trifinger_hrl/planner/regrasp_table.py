@@ -1,0 +1,282 @@
+"""After a drop, grasp where the grip is strongest, looked up (``SkillConfig.regrasp_table``).
+
+``strong_regrasp`` searches K candidate contacts for the strongest at the cube's pose,
+0.2–0.4 s per re-grasp: too slow for the real robot's 1 kHz tick. After a drop the cube
+rests on the table, so the search is done once, offline, over a grid of cube poses
+on the table, and a re-grasp looks its answer up.
+
+The table holds ``capacity_kg[i, j, k, c]``: the static capacity [kg] of candidate ``c``
+(``StrongestContacts.capacity_kg``: the heaviest cube the torque limits let the
+fingertips hold still, 0 where they do not reach) for a cube centred at
+``(x_m[i], y_m[j])`` at table height, turned by the reduced yaw ``yaw_rad[k]``. For a
+cube at ``(x, y, ψ)`` the chooser takes the 2 × 2 × 2 grid nodes around it and picks
+
+    c* = argmax_c  min_{8 nodes} capacity_kg[·, c],
+
+the candidate that is strongest where it is weakest around the cube (a candidate out of
+reach at any of the nodes scores 0). Where no candidate scores above 0, or the cube is
+outside the grid, the planner's contacts are kept. The look-up costs a few
+microseconds. The cube's height is not looked at: the table is for a cube resting on
+the table, where a re-grasp finds it.
+
+The shipped table (``models/regrasp_table.npz``, built by ``trifinger-hrl
+regrasp-table``) uses the 64 candidates of ``StrongestContacts(64, 0.4)``: 19 × 19
+positions 2 cm apart over ±0.18 m (nodes farther than 0.20 m from the centre, outside
+the arena, are left at 0) × 13 reduced yaws 7.5° apart.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from trifinger_hrl import robot
+from trifinger_hrl.geometry import Contacts
+from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+from trifinger_hrl.planner.strong_regrasp import StrongestContacts
+from trifinger_hrl.skills.grasp_and_carry import CubeView
+
+SHIPPED_TABLE = Path(__file__).resolve().parent.parent / "models" / "regrasp_table.npz"
+TABLE_HEIGHT_M = robot.CUBE_WIDTH_M / 2  # a cube resting on the table
+
+
+class RegraspTableError(ValueError):
+    """A re-grasp table file that cannot be used."""
+
+
+@dataclass(frozen=True)
+class RegraspGrid:
+    """The cube poses on the table at which the capacities are computed."""
+
+    half_extent_m: float = 0.18  # x and y nodes over [−half_extent_m, half_extent_m]
+    step_m: float = 0.02
+    yaw_nodes: int = 13  # over the reduced yaw's [−45°, 45°]
+    max_radius_m: float = 0.20  # nodes farther from the arena centre are left at 0
+
+    def __post_init__(self) -> None:
+        if not (self.step_m > 0 and self.half_extent_m >= self.step_m):
+            raise ValueError(f"need 0 < step_m ≤ half_extent_m, got {self}")
+        if self.yaw_nodes < 2:
+            raise ValueError(f"yaw_nodes must be ≥ 2, got {self.yaw_nodes}")
+
+    def axis_m(self) -> np.ndarray:
+        count = int(round(2 * self.half_extent_m / self.step_m)) + 1
+        return np.linspace(-self.half_extent_m, self.half_extent_m, count)
+
+    def yaw_rad(self) -> np.ndarray:
+        return np.linspace(-math.pi / 4, math.pi / 4, self.yaw_nodes)
+
+    def columns(self) -> list[tuple[int, int]]:
+        """The (i, j) position nodes inside ``max_radius_m``, each one build task."""
+        axis = self.axis_m()
+        return [
+            (i, j)
+            for i, x in enumerate(axis)
+            for j, y in enumerate(axis)
+            if math.hypot(x, y) <= self.max_radius_m
+        ]
+
+
+def column_capacity_kg(
+    x_m: float, y_m: float, yaw_rad: np.ndarray, count: int, friction_coefficient: float
+) -> np.ndarray:
+    """Capacities [kg] (len(yaw_rad), count) of the candidates at one table position."""
+    chooser = _chooser(count, friction_coefficient)
+    capacity = np.empty((len(yaw_rad), count))
+    for k, yaw in enumerate(yaw_rad):
+        view = CubeView(0, np.array([x_m, y_m, TABLE_HEIGHT_M]), float(yaw), np.zeros(3))
+        for c, action in enumerate(chooser.candidate_actions):
+            capacity[k, c] = chooser.capacity_kg(contacts_from_action(action, yaw), view)
+    return capacity
+
+
+@cache
+def _chooser(count: int, friction_coefficient: float) -> StrongestContacts:
+    return StrongestContacts(count, friction_coefficient)
+
+
+@dataclass(frozen=True)
+class RegraspTable:
+    """Candidate capacities over cube poses on the table, and the look-up (module doc)."""
+
+    x_m: np.ndarray  # (nx,) grid positions [m], evenly spaced
+    y_m: np.ndarray  # (ny,)
+    yaw_rad: np.ndarray  # (nyaw,) reduced yaws [rad], evenly spaced
+    candidate_actions: np.ndarray  # (K, 6) contact-space actions
+    capacity_kg: np.ndarray  # (nx, ny, nyaw, K)
+    friction_coefficient: float
+
+    def __post_init__(self) -> None:
+        shape = (len(self.x_m), len(self.y_m), len(self.yaw_rad), len(self.candidate_actions))
+        if self.capacity_kg.shape != shape:
+            raise RegraspTableError(f"capacity_kg has shape {self.capacity_kg.shape}, not {shape}")
+        if self.candidate_actions.ndim != 2 or self.candidate_actions.shape[1] != ACTION_DIM:
+            raise RegraspTableError(
+                f"candidate_actions must be (K, {ACTION_DIM}), got {self.candidate_actions.shape}"
+            )
+        for name in ("x_m", "y_m", "yaw_rad"):
+            axis = getattr(self, name)
+            steps = np.diff(axis)
+            if len(axis) < 2 or not (steps[0] > 0 and np.allclose(steps, steps[0])):
+                raise RegraspTableError(f"{name} must be ≥ 2 evenly increasing values, got {axis}")
+        arrays = (self.x_m, self.y_m, self.yaw_rad, self.candidate_actions, self.capacity_kg)
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise RegraspTableError("the table holds values that are not finite")
+
+    @classmethod
+    def build(
+        cls,
+        grid: RegraspGrid,
+        count: int = 64,
+        friction_coefficient: float = 0.4,
+        run: Callable | None = None,
+    ) -> RegraspTable:
+        """Compute the table. ``run(function, calls)`` yields ``(index, result)``
+        (``parallel.run_tasks`` with its workers bound); by default one after another."""
+        axis, yaws = grid.axis_m(), grid.yaw_rad()
+        columns = grid.columns()
+        calls = [(axis[i], axis[j], yaws, count, friction_coefficient) for i, j in columns]
+        if run is None:
+            results = ((n, column_capacity_kg(*call)) for n, call in enumerate(calls))
+        else:
+            results = run(column_capacity_kg, calls)
+        capacity = np.zeros((len(axis), len(axis), len(yaws), count))
+        for n, column in results:
+            capacity[columns[n]] = column
+        actions = _chooser(count, friction_coefficient).candidate_actions
+        return cls(axis, axis.copy(), yaws, actions.copy(), capacity, friction_coefficient)
+
+    def save(self, path: Path) -> None:
+        """Write the table as a compressed ``.npz`` (capacities as float16)."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as file:
+            np.savez_compressed(
+                file,
+                x_m=self.x_m,
+                y_m=self.y_m,
+                yaw_rad=self.yaw_rad,
+                candidate_actions=self.candidate_actions,
+                capacity_kg=self.capacity_kg.astype(np.float16),
+                friction_coefficient=np.float64(self.friction_coefficient),
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> RegraspTable:
+        """Read a table written by ``save``; a clear error for anything else."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                fields = {name: data[name] for name in _FIELDS}
+        except FileNotFoundError:
+            raise RegraspTableError(f"no re-grasp table at {path}") from None
+        except (KeyError, ValueError, OSError, zipfile.BadZipFile) as error:
+            raise RegraspTableError(f"{path} is not a re-grasp table: {error}") from None
+        return cls(
+            fields["x_m"].astype(float),
+            fields["y_m"].astype(float),
+            fields["yaw_rad"].astype(float),
+            fields["candidate_actions"].astype(float),
+            fields["capacity_kg"].astype(float),
+            float(fields["friction_coefficient"]),
+        )
+
+    def best_action(self, cube_pos_world_m: np.ndarray, yaw_rad: float) -> np.ndarray | None:
+        """The candidate strongest at its weakest of the 8 nodes around the cube, or
+        ``None`` (outside the grid, or no candidate that holds anything there)."""
+        corner = []
+        for axis, value in ((self.x_m, cube_pos_world_m[0]), (self.y_m, cube_pos_world_m[1])):
+            corner.append(_cell(axis, value))
+        corner.append(_cell(self.yaw_rad, yaw_rad))
+        if any(i is None for i in corner):
+            return None
+        i, j, k = corner
+        around = self.capacity_kg[i : i + 2, j : j + 2, k : k + 2].reshape(8, -1)
+        weakest_kg = around.min(axis=0)
+        best = int(np.argmax(weakest_kg))
+        return self.candidate_actions[best] if weakest_kg[best] > 0 else None
+
+    def choose(self, planned: Contacts, view: CubeView) -> Contacts:
+        """The looked-up candidate's contacts, else ``planned``."""
+        action = self.best_action(view.position_world_m, view.yaw_rad)
+        return planned if action is None else contacts_from_action(action, view.yaw_rad)
+
+
+_FIELDS = ("x_m", "y_m", "yaw_rad", "candidate_actions", "capacity_kg", "friction_coefficient")
+
+
+def _cell(axis: np.ndarray, value: float) -> int | None:
+    """Index ``i`` of the grid cell ``[axis[i], axis[i + 1]]`` that holds ``value``."""
+    if not (axis[0] <= value <= axis[-1]):
+        return None
+    step = (axis[-1] - axis[0]) / (len(axis) - 1)
+    return min(int((value - axis[0]) // step), len(axis) - 2)
+
+
+@cache
+def shipped_table() -> RegraspTable:
+    """The table shipped in the package, read once per process."""
+    return RegraspTable.load(SHIPPED_TABLE)
+
+
+@dataclass(frozen=True)
+class LookupCheck:
+    """How the looked-up candidate does at random cube poses on the table, against an
+    exact search of the same candidates there (``check_lookup``)."""
+
+    poses: int
+    looked_up: int  # poses at which the table chose a candidate
+    out_of_reach: int  # … of which the chosen candidate does not reach at the true pose
+    median_fraction: float  # chosen capacity / best candidate's, median over ``looked_up``
+    p10_fraction: float  # … its 10th percentile
+    centre_median_fraction: float  # the face centres' capacity / best candidate's, median
+    lookup_us: float  # mean time of one ``best_action`` [µs]
+
+    def summary(self) -> str:
+        return (
+            f"{self.poses} random poses (radius ≤ 0.15 m): a candidate looked up at "
+            f"{self.looked_up}, out of reach at {self.out_of_reach}; its capacity / the exact "
+            f"best's: median {self.median_fraction:.3f}, 10th percentile "
+            f"{self.p10_fraction:.3f} (face centres: median {self.centre_median_fraction:.3f}); "
+            f"look-up {self.lookup_us:.1f} µs"
+        )
+
+
+def check_lookup(table: RegraspTable, poses: int, seed: int = 0, radius_m: float = 0.15):
+    """``LookupCheck`` over ``poses`` poses drawn uniformly over the disk and the yaw."""
+    rng = np.random.default_rng(seed)
+    chooser = StrongestContacts(1, table.friction_coefficient)  # for its capacity_kg
+    fractions, centre_fractions, out_of_reach, lookup_s = [], [], 0, 0.0
+    for _ in range(poses):
+        radius, heading = radius_m * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
+        yaw = rng.uniform(-math.pi / 4, math.pi / 4)
+        view = CubeView(
+            0, np.array([radius * math.cos(heading), radius * math.sin(heading), TABLE_HEIGHT_M]),
+            yaw, np.zeros(3),
+        )
+        start = time.perf_counter()
+        action = table.best_action(view.position_world_m, yaw)
+        lookup_s += time.perf_counter() - start
+        capacity = [chooser.capacity_kg(contacts_from_action(a, yaw), view) for a in table.candidate_actions]
+        best_kg = max(capacity)
+        if action is None or best_kg <= 0:
+            continue
+        chosen_kg = chooser.capacity_kg(contacts_from_action(action, yaw), view)
+        out_of_reach += chosen_kg == 0
+        fractions.append(chosen_kg / best_kg)
+        centre_kg = chooser.capacity_kg(contacts_from_action(np.zeros(ACTION_DIM), yaw), view)
+        centre_fractions.append(centre_kg / best_kg)
+    return LookupCheck(
+        poses,
+        len(fractions),
+        int(out_of_reach),
+        float(np.median(fractions)) if fractions else float("nan"),
+        float(np.percentile(fractions, 10)) if fractions else float("nan"),
+        float(np.median(centre_fractions)) if centre_fractions else float("nan"),
+        lookup_s / max(poses, 1) * 1e6,
+    )
