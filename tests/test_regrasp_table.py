@@ -106,9 +106,21 @@ def test_a_table_file_that_cannot_be_used_is_refused_clearly(tmp_path):
     table.save(saved)
     assert np.array_equal(RegraspTable.load(saved).capacity_kg, table.capacity_kg)
     with pytest.raises(RegraspTableError, match="shape"):
-        RegraspTable(table.x_m, table.y_m, table.yaw_rad, table.candidate_actions[:2],
-                     table.capacity_kg, 0.4)
+        RegraspTable(
+            table.x_m, table.y_m, table.yaw_rad, table.candidate_actions[:2], table.capacity_kg, 0.4
+        )
     broken = table.capacity_kg.copy()
     broken[0, 0, 0, 0] = np.nan
     with pytest.raises(RegraspTableError, match="not finite"):
         RegraspTable(table.x_m, table.y_m, table.yaw_rad, table.candidate_actions, broken, 0.4)
+
+
+def test_the_check_command_compares_the_look_up_with_the_search(capsys, tmp_path):
+    from trifinger_hrl.cli import main
+
+    assert main(["regrasp-table", "--check", "2", "--seed", "3"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("2 random poses") and "look-up" in printed
+    assert main(["regrasp-table", "--check", "0"]) == 2
+    assert main(["regrasp-table", "--check", "2", "--table", str(tmp_path / "none.npz")]) == 2
+    assert "no re-grasp table" in capsys.readouterr().err

@@ -501,6 +501,7 @@ def cmd_capacity(args: argparse.Namespace) -> int:
 
 
 def cmd_regrasp_table(args: argparse.Namespace) -> int:
+    import numpy as np
     from tqdm import tqdm
 
     from trifinger_hrl.parallel import local_workers, run_tasks
@@ -536,9 +537,11 @@ def cmd_regrasp_table(args: argparse.Namespace) -> int:
         table = RegraspTable.build(grid, args.candidates, run=run)
     out = Path(args.out)
     table.save(out)
-    held = (table.capacity_kg.max(axis=3) > 0).mean()
-    print(f"{out}: {columns} positions × {len(table.yaw_rad)} yaws × {args.candidates} "
-          f"candidates; some candidate holds at {held:.0%} of the grid's nodes")
+    inside = np.array([table.capacity_kg[i, j].max(axis=1) > 0 for i, j in grid.columns()])
+    print(
+        f"{out}: {columns} positions × {len(table.yaw_rad)} yaws × {args.candidates} "
+        f"candidates; some candidate holds the cube at {inside.mean():.0%} of these poses"
+    )
     return 0
 
 

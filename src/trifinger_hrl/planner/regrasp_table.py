@@ -256,13 +256,17 @@ def check_lookup(table: RegraspTable, poses: int, seed: int = 0, radius_m: float
         radius, heading = radius_m * math.sqrt(rng.uniform()), rng.uniform(-math.pi, math.pi)
         yaw = rng.uniform(-math.pi / 4, math.pi / 4)
         view = CubeView(
-            0, np.array([radius * math.cos(heading), radius * math.sin(heading), TABLE_HEIGHT_M]),
-            yaw, np.zeros(3),
+            0,
+            np.array([radius * math.cos(heading), radius * math.sin(heading), TABLE_HEIGHT_M]),
+            yaw,
+            np.zeros(3),
         )
         start = time.perf_counter()
         action = table.best_action(view.position_world_m, yaw)
         lookup_s += time.perf_counter() - start
-        capacity = [chooser.capacity_kg(contacts_from_action(a, yaw), view) for a in table.candidate_actions]
+        capacity = [
+            chooser.capacity_kg(contacts_from_action(a, yaw), view) for a in table.candidate_actions
+        ]
         best_kg = max(capacity)
         if action is None or best_kg <= 0:
             continue

@@ -119,7 +119,9 @@ class SkillConfig:
         if self.regrasp_candidates < 0:
             raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
         if self.regrasp_candidates and self.regrasp_table:
-            raise ValueError("regrasp_candidates and regrasp_table are two ways to re-grasp: pick one")
+            raise ValueError(
+                "regrasp_candidates and regrasp_table are two ways to re-grasp: pick one"
+            )
 
     def with_settings(self, settings: Sequence[str]) -> SkillConfig:
         """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.
