@@ -513,14 +513,19 @@ def cmd_regrasp_table(args: argparse.Namespace) -> int:
         check_lookup,
     )
 
-    if args.check is not None:
-        if args.check < 1:
+    if args.check is not None or args.plot:
+        if args.check is not None and args.check < 1:
             raise CliInputError(f"--check must be ≥ 1, got {args.check}")
         try:
             table = RegraspTable.load(Path(args.table) if args.table else SHIPPED_TABLE)
         except RegraspTableError as err:
             raise CliInputError(str(err)) from None
-        print(check_lookup(table, args.check, args.seed).summary())
+        if args.plot:
+            from trifinger_hrl.evaluation.regrasp_plot import plot_regrasp_table
+
+            print(f"plot: {plot_regrasp_table(table, Path(args.plot))}")
+        if args.check is not None:
+            print(check_lookup(table, args.check, args.seed).summary())
         return 0
     if args.candidates < 1:
         raise CliInputError(f"--candidates must be ≥ 1, got {args.candidates}")
@@ -899,7 +904,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="instead: the look-up against an exact search at N random poses on the table",
     )
-    rg.add_argument("--table", help="with --check: the table file (default: the shipped one)")
+    rg.add_argument(
+        "--plot", metavar="PNG", help="instead: top views of the table's strongest candidates"
+    )
+    rg.add_argument(
+        "--table", help="with --check or --plot: the table file (default: the shipped one)"
+    )
     rg.add_argument("--seed", type=int, default=0, help="with --check: seed of the poses")
     rg.set_defaults(func=cmd_regrasp_table)
 

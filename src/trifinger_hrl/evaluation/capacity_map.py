@@ -160,6 +160,25 @@ def write_capacity(rows: list[CapacityRow], out_dir: Path) -> list[Path]:
     return written
 
 
+def mass_bands():
+    """Colour bands of holdable mass [g]: what each cube of the robustness map needs
+    (×1, ×1.4, ×1.8 of 94 g). Returns (the bands' lower edges [g], colormap, norm)."""
+    import matplotlib
+
+    needed_g = [1000 * scale * robot.CUBE_MASS_KG for scale in MASS_SCALES]
+    colours = matplotlib.colors.ListedColormap(["#d7301f", "#fc8d59", "#fee08b", "#91cf60"])
+    norm = matplotlib.colors.BoundaryNorm([0.0, *needed_g, 1000.0], colours.N)
+    return needed_g, colours, norm
+
+
+def colour_bar_of_bands(fig, image, axes, needed_g) -> None:
+    """A colour bar whose ticks name the map's cubes."""
+    bar = fig.colorbar(image, ax=axes, shrink=0.6, ticks=needed_g)
+    labels = [f"{g:.0f} g (×{s:g})" for g, s in zip(needed_g, MASS_SCALES, strict=True)]
+    bar.ax.set_yticklabels(labels)
+    bar.set_label("holdable mass; the ticks: the map's cubes")
+
+
 def plot_capacity(rows: list[CapacityRow], path: Path, label: str) -> Path:
     """Top views, one per friction coefficient (columns) and height (rows), of the
     holdable mass [g] at each cube position, coloured by which of the map's cubes
@@ -174,11 +193,7 @@ def plot_capacity(rows: list[CapacityRow], path: Path, label: str) -> Path:
     fig, axes = plt.subplots(
         len(heights), len(mus), figsize=(3.2 * len(mus), 3.0 * len(heights)), squeeze=False
     )
-    # colour bands: what each cube of the robustness map needs (×1, ×1.4, ×1.8 of 94 g)
-    needed_g = [1000 * scale * robot.CUBE_MASS_KG for scale in MASS_SCALES]
-    bounds = [0.0, *needed_g, 1000.0]
-    colours = matplotlib.colors.ListedColormap(["#d7301f", "#fc8d59", "#fee08b", "#91cf60"])
-    norm = matplotlib.colors.BoundaryNorm(bounds, colours.N)
+    needed_g, colours, norm = mass_bands()
     image = None
     for row in rows:
         ax = axes[heights.index(row.height_m), mus.index(row.friction_coefficient)]
@@ -198,10 +213,7 @@ def plot_capacity(rows: list[CapacityRow], path: Path, label: str) -> Path:
         ax.set_aspect("equal")
         ax.set_title(f"μ {row.friction_coefficient:g}, z {1000 * row.height_m:.1f} mm", fontsize=9)
         ax.tick_params(labelsize=7)
-    bar = fig.colorbar(image, ax=axes, shrink=0.6, ticks=needed_g)
-    labels = [f"{g:.0f} g (×{s:g})" for g, s in zip(needed_g, MASS_SCALES, strict=True)]
-    bar.ax.set_yticklabels(labels)
-    bar.set_label("holdable mass; the ticks: the map's cubes")
+    colour_bar_of_bands(fig, image, axes, needed_g)
     fig.suptitle(f"Heaviest cube the torque limits allow, contacts: {label} (x, y [m])")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
