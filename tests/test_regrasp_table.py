@@ -68,7 +68,7 @@ def test_the_lookup_takes_the_candidate_strongest_at_its_weakest_node():
     capacity[..., 1] = 0.15
     capacity[..., 2] = 0.10
     table = _toy_table(capacity)
-    np.testing.assert_array_equal(table.best_action(np.zeros(3), 0.0), table.candidate_actions[1])
+    assert table.best_candidate(np.zeros(3), 0.0) == 1
     planned = contacts_from_action(np.zeros(6), 0.0)
     chosen = table.choose(planned, _view(0.005, -0.003, 0.05))
     expected = contacts_from_action(table.candidate_actions[1], 0.05)
@@ -85,9 +85,10 @@ def test_the_policy_looks_up_its_contacts_only_after_a_drop(trajectory):
     planned = contacts_from_action(np.zeros(6), view.yaw_rad)
     assert np.array_equal(policy._choose_contacts(0, view).points_cube_m, planned.points_cube_m)
     policy.skills.drops[0] = 1
-    action = shipped_table().best_action(view.position_world_m, view.yaw_rad)
+    table = shipped_table()
+    best = table.best_candidate(view.position_world_m, view.yaw_rad)
     regrasp = policy._choose_contacts(0, view)
-    expected = contacts_from_action(action, view.yaw_rad)
+    expected = contacts_from_action(table.candidate_actions[best], view.yaw_rad)
     assert np.array_equal(regrasp.points_cube_m, expected.points_cube_m)
     assert not np.array_equal(regrasp.points_cube_m, planned.points_cube_m)
     with pytest.raises(SettingError, match="pick one"):

@@ -542,7 +542,8 @@ def cmd_regrasp_table(args: argparse.Namespace) -> int:
         table = RegraspTable.build(grid, args.candidates, run=run)
     out = Path(args.out)
     table.save(out)
-    inside = np.array([table.capacity_kg[i, j].max(axis=1) > 0 for i, j in grid.columns()])
+    strongest = table.strongest_kg()
+    inside = np.array([strongest[i, j] > 0 for i, j in grid.columns()])
     print(
         f"{out}: {columns} positions × {len(table.yaw_rad)} yaws × {args.candidates} "
         f"candidates; some candidate holds the cube at {inside.mean():.0%} of these poses"

@@ -26,7 +26,8 @@ def plot_regrasp_table(table: RegraspTable, path: Path, grid: RegraspGrid | None
 
     columns = (grid or RegraspGrid()).columns()
     xy = np.array([(table.x_m[i], table.y_m[j]) for i, j in columns])
-    strongest_g = 1000 * np.array([table.capacity_kg[i, j].max(axis=1) for i, j in columns])
+    strongest = table.strongest_kg()
+    strongest_g = 1000 * np.array([strongest[i, j] for i, j in columns])
     needed_g, colours, norm = mass_bands()
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.8), squeeze=False)
     image = None

@@ -190,25 +190,31 @@ class RegraspTable:
             float(fields["friction_coefficient"]),
         )
 
-    def best_action(self, cube_pos_world_m: np.ndarray, yaw_rad: float) -> np.ndarray | None:
-        """The candidate strongest at its weakest of the 8 nodes around the cube, or
-        ``None`` (outside the grid, or no candidate that holds anything there)."""
-        corner = []
-        for axis, value in ((self.x_m, cube_pos_world_m[0]), (self.y_m, cube_pos_world_m[1])):
-            corner.append(_cell(axis, value))
-        corner.append(_cell(self.yaw_rad, yaw_rad))
-        if any(i is None for i in corner):
+    def best_candidate(self, cube_pos_world_m: np.ndarray, yaw_rad: float) -> int | None:
+        """Index of the candidate strongest at its weakest of the 8 nodes around the
+        cube, or ``None`` (outside the grid, or no candidate that holds anything there)."""
+        cell = (
+            _cell(self.x_m, cube_pos_world_m[0]),
+            _cell(self.y_m, cube_pos_world_m[1]),
+            _cell(self.yaw_rad, yaw_rad),
+        )
+        if None in cell:
             return None
-        i, j, k = corner
-        around = self.capacity_kg[i : i + 2, j : j + 2, k : k + 2].reshape(8, -1)
-        weakest_kg = around.min(axis=0)
+        i, j, k = cell
+        weakest_kg = self.capacity_kg[i : i + 2, j : j + 2, k : k + 2].reshape(8, -1).min(axis=0)
         best = int(np.argmax(weakest_kg))
-        return self.candidate_actions[best] if weakest_kg[best] > 0 else None
+        return best if weakest_kg[best] > 0 else None
 
     def choose(self, planned: Contacts, view: CubeView) -> Contacts:
         """The looked-up candidate's contacts, else ``planned``."""
-        action = self.best_action(view.position_world_m, view.yaw_rad)
-        return planned if action is None else contacts_from_action(action, view.yaw_rad)
+        best = self.best_candidate(view.position_world_m, view.yaw_rad)
+        if best is None:
+            return planned
+        return contacts_from_action(self.candidate_actions[best], view.yaw_rad)
+
+    def strongest_kg(self) -> np.ndarray:
+        """(nx, ny, nyaw): what the strongest candidate holds at each node [kg]."""
+        return self.capacity_kg.max(axis=3)
 
 
 _FIELDS = ("x_m", "y_m", "yaw_rad", "candidate_actions", "capacity_kg", "friction_coefficient")
@@ -239,7 +245,7 @@ class LookupCheck:
     median_fraction: float  # chosen capacity / best candidate's, median over ``looked_up``
     p10_fraction: float  # … its 10th percentile
     centre_median_fraction: float  # the face centres' capacity / best candidate's, median
-    lookup_us: float  # mean time of one ``best_action`` [µs]
+    lookup_us: float  # mean time of one ``best_candidate`` [µs]
 
     def summary(self) -> str:
         return (
@@ -266,17 +272,16 @@ def check_lookup(table: RegraspTable, poses: int, seed: int = 0, radius_m: float
             np.zeros(3),
         )
         start = time.perf_counter()
-        action = table.best_action(view.position_world_m, yaw)
+        chosen = table.best_candidate(view.position_world_m, yaw)
         lookup_s += time.perf_counter() - start
         capacity = [
             chooser.capacity_kg(contacts_from_action(a, yaw), view) for a in table.candidate_actions
         ]
         best_kg = max(capacity)
-        if action is None or best_kg <= 0:
+        if chosen is None or best_kg <= 0:
             continue
-        chosen_kg = chooser.capacity_kg(contacts_from_action(action, yaw), view)
-        out_of_reach += chosen_kg == 0
-        fractions.append(chosen_kg / best_kg)
+        out_of_reach += capacity[chosen] == 0
+        fractions.append(capacity[chosen] / best_kg)
         centre_kg = chooser.capacity_kg(contacts_from_action(np.zeros(ACTION_DIM), yaw), view)
         centre_fractions.append(centre_kg / best_kg)
     return LookupCheck(
