@@ -33,7 +33,7 @@ bench: venv
 calibrate: venv
 	$(BIN)/trifinger-hrl calibrate --out calibration
 
-# The re-grasp table shipped in the package (docs/robustness.md; ~20 min on 2 cores).
+# The re-grasp table shipped in the package (docs/robustness.md; about 13 min on 2 cores).
 regrasp-table: venv
 	$(BIN)/trifinger-hrl regrasp-table --workers 2 --out src/trifinger_hrl/models/regrasp_table.npz
 
