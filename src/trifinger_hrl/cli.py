@@ -299,8 +299,32 @@ def _train_run_variant(label: str, folder: str):
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.sweep import run_sweep
+    from trifinger_hrl.evaluation.sweep_report import build_report, write_report
 
+    out = Path(args.out)
+    command = "trifinger-hrl " + " ".join(sys.argv[1:])
+    try:
+        if args.report:  # the table from the records alone: nothing runs
+            report = build_report(out, command)
+            write_report(report, out)
+        else:
+            from trifinger_hrl.evaluation.sweep import run_sweep
+
+            report = run_sweep(
+                _sweep_plan(args), out, command, work_dir=args.work, workers=args.workers,
+                address=args.address, commit=args.commit,
+            )  # fmt: skip
+    except SweepError as err:
+        raise CliInputError(str(err)) from None
+    print((out / "sweep.md").read_text())
+    print(f"recorded: {len(report.recorded)}  missing: {len(report.missing)}  "
+          f"wall: {report.wall_s:.0f} s")  # fmt: skip
+    print(f"written: {out / 'sweep.md'}, sweep.json" + (", sweep.png" if report.rows else ""))
+    return 0
+
+
+def _sweep_plan(args: argparse.Namespace) -> SweepPlan:
+    """The plan from the flags; flags left out take the dataclass defaults."""
     given = _given_options(args, SweepPlan, skip=_LIST_FLAGS)
     if args.variants is not None:
         given["variants"] = tuple(v.strip() for v in args.variants.split(",") if v.strip())
@@ -311,17 +335,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise CliInputError(
                 f"--seeds must be comma-separated integers, got {args.seeds!r}"
             ) from None
-    try:
-        plan = SweepPlan(**given)  # flags left out take the dataclass defaults
-        command = "trifinger-hrl " + " ".join(sys.argv[1:])
-        report = run_sweep(plan, args.out, command, args.workers, args.address)
-    except SweepError as err:
-        raise CliInputError(str(err)) from None
-    out = Path(args.out)
-    print((out / "sweep.md").read_text())
-    print(f"trials: {len(report.trials)}  wall: {report.wall_s:.0f} s")
-    print(f"written: {out / 'sweep.md'}, sweep.json, sweep.png")
-    return 0
+    return SweepPlan(**given)
 
 
 def cmd_ablation(args: argparse.Namespace) -> int:
@@ -815,7 +829,23 @@ def build_parser() -> argparse.ArgumentParser:
         )
     _add_dataclass_options(sw, SweepPlan, skip=_LIST_FLAGS)
     _add_parallel_options(sw)
-    sw.add_argument("--out", default="sweep", help="output folder (default sweep/); resumes")
+    sw.add_argument(
+        "--out",
+        default="results/sweep/paper-ablation",
+        help="records folder (default results/sweep/paper-ablation); runs only missing trials",
+    )
+    sw.add_argument(
+        "--work",
+        default=None,
+        metavar="DIR",
+        help="checkpoints and logs of trials in progress (default runs/sweep/<out's name>)",
+    )
+    sw.add_argument(
+        "--commit", action="store_true", help="git-commit the plan and each record as it lands"
+    )
+    sw.add_argument(
+        "--report", action="store_true", help="write the table from the records; run nothing"
+    )
     sw.set_defaults(func=cmd_sweep)
 
     rp = sub.add_parser("replay", help="re-score an action log with the official replay")

@@ -50,7 +50,7 @@ class SweepPlan:
     learning_starts: int = field(default=30, metadata={"help": "decisions before updates"})
     batch_size: int = field(default=128, metadata={"help": "SAC minibatch"})
     eval_n: int = field(
-        default=30, metadata={"help": "held-back trajectories, each nominal and perturbed"}
+        default=64, metadata={"help": "held-back trajectories, each nominal and perturbed"}
     )
     eval_seed: int = field(
         default=5000,
