@@ -8,8 +8,8 @@ STAMP  := $(VENV)/.installed
 
 venv: $(STAMP)
 
-# Re-created only when pyproject.toml changes.
-$(STAMP): pyproject.toml
+# Re-created only when setup.cfg or pyproject.toml changes.
+$(STAMP): setup.cfg pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; set PYTHON=/path/to/python3.11" >&2; exit 2; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip

@@ -1,42 +1,66 @@
-"""`colcon build` of this repository, as the Real Robot Challenge builds user code, then ./run.
+"""`colcon build` of this repository as the robot images build user code, then ./run.
 
-colcon-core knows a Python package only by setup.py + setup.cfg (the shim at the repository
-root); pyproject.toml stays the one source of metadata. These tests need colcon-core from
-PyPI (`pip install colcon-core`) and skip without it.
+colcon runs ``setup.py`` with the environment's own setuptools, not pip's isolated one,
+so each image is stood in for by a fresh virtual environment of its Python with its
+setuptools pinned (ROS 2 Humble: Python 3.10, setuptools 59.6.0; Jazzy: Python 3.12,
+setuptools 68.1.2), colcon-core and the core dependencies. A build counts only when
+the install space holds the whole package: every module and model, the version and the
+``trifinger-hrl`` command, and ``./run`` drives the stand-in robot from it. An image
+whose Python is absent here is skipped with the reason.
 """
 
-import configparser
 import fnmatch
 import glob
 import importlib.metadata
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import tomllib
 
-REPO = Path(__file__).resolve().parents[1]
-STANDIN = Path(__file__).resolve().parent / "standin"
-PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
-NAME = PYPROJECT["name"]
-
-
-def find_colcon():
-    """colcon next to this interpreter (so it builds with the same Python), else on PATH."""
-    beside = Path(sys.executable).parent / "colcon"
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    return shutil.which("colcon")
-
-
-COLCON = find_colcon()
-needs_colcon = pytest.mark.skipif(
-    COLCON is None,
-    reason="colcon is not installed (pip install colcon-core), so the colcon build is not tested",
+from interpreters import (
+    REPO,
+    STANDIN,
+    core_requirements,
+    fresh_venv,
+    interpreter,
+    setup_cfg,
+    standin_env,
 )
+
+METADATA = setup_cfg()
+NAME = METADATA["metadata"]["name"]
+VERSION = METADATA["metadata"]["version"]
+#: (Python, setuptools) of the robot images
+IMAGES = {"humble": ("3.10", "59.6.0"), "jazzy": ("3.12", "68.1.2")}
+COLCON_CORE = "colcon-core==0.21.3"
+
+
+def _package_files(root: Path) -> list[str]:
+    """The package's modules and models below ``root`` (the folder holding trifinger_hrl)."""
+    files = [*root.glob(f"{NAME}/**/*.py"), *root.glob(f"{NAME}/models/*")]
+    return sorted(str(p.relative_to(root)) for p in files)
+
+
+SOURCE_FILES = _package_files(REPO / "src")
+
+
+def test_metadata_has_one_source_and_the_built_package_agrees_with_it():
+    """setup.cfg holds the metadata; pyproject.toml declares none that could disagree;
+    the project's own environment was built from it."""
+    assert "project" not in tomllib.loads((REPO / "pyproject.toml").read_text())
+    # colcon reads setup.cfg instead of running setup.py only for a literal `setup()`.
+    assert "setup()" in (REPO / "setup.py").read_text()
+    dist = importlib.metadata.distribution(NAME)
+    assert dist.version == VERSION
+    assert [r for r in dist.requires if "extra ==" not in r] == [
+        r.replace("; ", ";").replace(";", "; ") for r in core_requirements()
+    ]
+    (script,) = [e for e in dist.entry_points if e.group == "console_scripts"]
+    assert f"{script.name} = {script.value}" in METADATA["options.entry_points"]["console_scripts"]
+    extras = [e for e in METADATA["options.extras_require"]]
+    assert sorted(dist.metadata.get_all("Provides-Extra")) == sorted(extras)
 
 
 def ignored_by_git(root):
@@ -53,99 +77,86 @@ def ignored_by_git(root):
     return ignore
 
 
-def workspace(tmp_path):
-    """A colcon workspace tmp_path/src/NAME holding a copy of the repository's tracked files."""
+@pytest.fixture(scope="module", params=sorted(IMAGES))
+def image(request, tmp_path_factory):
+    """The bin/ of a fresh environment standing in for one robot image."""
+    python_version, setuptools_version = IMAGES[request.param]
+    python = interpreter(python_version)
+    if python is None:
+        pytest.skip(f"no Python {python_version} on this machine (PATH or ~/.pyenv): "
+                    f"the {request.param} image's colcon build is not checked")  # fmt: skip
+    folder = tmp_path_factory.mktemp(request.param)
+    bin_dir = fresh_venv(python, folder / "venv", f"setuptools=={setuptools_version}",
+                         COLCON_CORE, *core_requirements())  # fmt: skip
+    probe = subprocess.run([str(bin_dir / "python"), "-c", "import setuptools as s; "
+                            "print(s.__version__)"], capture_output=True, text=True)  # fmt: skip
+    assert probe.stdout.strip() == setuptools_version  # nothing above upgraded it
+    return bin_dir
+
+
+def colcon_build(tmp_path, bin_dir, *options):
+    """A copy of the repository's tracked files built as the only package of a new
+    workspace in ``tmp_path``; the build's output, the install space and the source."""
     source = tmp_path / "src" / NAME
     shutil.copytree(REPO, source, ignore=ignored_by_git(REPO))
-    assert not (source / ".venv").exists()
-    return source
-
-
-def colcon_build(tmp_path, source, *options):
-    """`colcon build` of one package with all of colcon's output folders inside tmp_path."""
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)  # nothing of the repository's own src/ on the path
     # colcon's python build never downloads; should anything try, it fails here at once.
-    env.update(PIP_NO_INDEX="1", http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9")
-    cmd = [COLCON, "--log-base", str(tmp_path / "log"), "build", "--paths", str(source)]
-    cmd += ["--build-base", str(tmp_path / "build"), "--install-base", str(tmp_path / "install")]
+    env = standin_env(PIP_NO_INDEX="1", http_proxy="http://127.0.0.1:9",
+                      https_proxy="http://127.0.0.1:9")  # fmt: skip
+    cmd = [str(bin_dir / "colcon"), "--log-base", "log", "build", "--paths", str(source)]
+    cmd += ["--build-base", "build", "--install-base", "install", *options]
+    done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output
+    assert f"Finished <<< {NAME}" in output, output
+    assert "Searching for" not in output and "Downloading" not in output, output
+    return tmp_path / "install", source
+
+
+def _in_install_space(install, bin_dir, *command):
+    """``command`` run in the environment that sourcing the install space gives."""
+    script = '. "$1/local_setup.sh" && shift && exec "$@"'
     return subprocess.run(
-        [*cmd, *options],
-        cwd=tmp_path,  # colcon writes nothing into the current directory but, to be sure
-        env=env,
+        ["bash", "-c", script, "bash", str(install), *command],
+        cwd=install.parent,
+        env=standin_env(PYTHONPATH=str(STANDIN), PATH=f"{bin_dir}:/usr/bin:/bin"),
         capture_output=True,
         text=True,
         timeout=300,
     )
 
 
-def test_shim_holds_only_the_name_and_it_agrees_with_pyproject():
-    """setup.cfg duplicates exactly one field (colcon-core needs it); setup() takes nothing."""
-    cfg = configparser.ConfigParser()
-    cfg.read(REPO / "setup.cfg")
-    assert cfg.sections() == ["metadata"]
-    assert dict(cfg["metadata"]) == {"name": NAME}
-    # colcon-core reads setup.cfg instead of running setup.py only for a literal `setup()`.
-    assert "setup()" in (REPO / "setup.py").read_text()
+_WHERE = (
+    "import importlib.metadata as m, importlib.util as u, pathlib; "
+    f"print(m.version('{NAME}')); print(pathlib.Path(u.find_spec('{NAME}').origin).parents[1])"
+)
 
 
-@needs_colcon
 @pytest.mark.slow
-def test_colcon_build_then_run_from_the_install(tmp_path):
-    source = workspace(tmp_path)
-    proc = colcon_build(tmp_path, source)
-    output = proc.stdout + proc.stderr
-    assert proc.returncode == 0, output
-    assert f"Finished <<< {NAME}" in output, output  # identified as a package and built
-    assert "Searching for" not in output and "Downloading" not in output, output
-
-    install = tmp_path / "install"
+@pytest.mark.parametrize("symlink", [False, True], ids=["plain", "symlink-install"])
+def test_colcon_build_installs_the_whole_package_and_run_works(image, tmp_path, symlink):
+    install, source = colcon_build(tmp_path, image, *(["--symlink-install"] if symlink else []))
     prefix = install / NAME
     assert (prefix / "share" / "colcon-core" / "packages" / NAME).is_file()
-    (site,) = glob.glob(str(prefix / "lib" / "python*" / "*-packages"))
-    site = Path(site)
-
-    # Metadata and files as pyproject.toml declares them.
-    (info,) = site.glob(f"{NAME}-*.egg-info")
-    dist = importlib.metadata.Distribution.at(info)
-    assert dist.metadata["Name"] == NAME and dist.version == PYPROJECT["version"]
-    assert [r for r in dist.requires if "extra ==" not in r] == PYPROJECT["dependencies"]
-    assert {(e.name, e.value) for e in dist.entry_points} == set(PYPROJECT["scripts"].items())
-    models = sorted(p.name for p in (REPO / "src" / NAME / "models").iterdir())
-    assert sorted(p.name for p in (site / NAME / "models").iterdir()) == models
+    where = _in_install_space(install, image, "python", "-c", _WHERE)
+    assert where.returncode == 0, where.stderr
+    version, root = where.stdout.split()
+    assert version == VERSION
+    if symlink:  # the build space links back to the sources
+        assert Path(root, NAME).resolve() == (source / "src" / NAME).resolve()
+    else:
+        (site,) = glob.glob(str(prefix / "lib" / "python*" / "*-packages"))
+        assert Path(root) == Path(site)
+    assert _package_files(Path(root)) == SOURCE_FILES
     assert (prefix / "bin" / "trifinger-hrl").is_file()
     # colcon keeps the source space clean.
     assert not list((source / "src").glob("*.egg-info")) and not (source / "build").exists()
 
-    # ./run of the workspace copy, in the environment the workspace's local_setup.sh gives,
-    # against the stand-in robot frontend.
     log = tmp_path / "run_log.npz"
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(PYTHONPATH=str(STANDIN), TRIFINGER_STANDIN_STATIC="1")
-    script = (
-        '. "$1/local_setup.sh" && command -v trifinger-hrl && "$2" -c '
-        "\"import importlib.util; print(importlib.util.find_spec('trifinger_hrl').origin)\" "
-        '&& exec "$3/run" "[[0, [0, 0, 0.06]]]" --steps 300 --log "$4"'
-    )
-    proc = subprocess.run(
-        ["bash", "-c", script, "bash", str(install), sys.executable, str(source), str(log)],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    where, module = proc.stdout.splitlines()[:2]
-    assert Path(where) == prefix / "bin" / "trifinger-hrl"
-    assert Path(module) == site / NAME / "__init__.py"
-    assert "stand-in frontend: 300 actions, 0 unsafe" in proc.stdout, proc.stdout
+    run = _in_install_space(
+        install, image, str(source / "run"), "[[0, [0, 0, 0.06]]]", "--steps", "3000",
+        "--log", str(log),
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "stand-in frontend: 3000 actions, 0 unsafe" in run.stdout, run.stdout
     assert log.is_file()
-
-
-@needs_colcon
-def test_symlink_install_fails_loudly(tmp_path):
-    """--symlink-install runs setup.py away from pyproject.toml: an error, not an empty package."""
-    proc = colcon_build(tmp_path, workspace(tmp_path), "--symlink-install")
-    assert proc.returncode != 0
-    assert "colcon build --symlink-install is not supported" in proc.stdout + proc.stderr

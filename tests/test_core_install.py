@@ -1,65 +1,37 @@
-"""The core install is what the robot needs: ``pip install .`` with no extras, oldest Python.
+"""The core install is what the robot needs: ``pip install .`` with no extras, Python 3.10–3.12.
 
-A fresh virtual environment of the oldest supported interpreter gets ``pip install .``
+A fresh virtual environment of each supported interpreter present gets ``pip install .``
 (no extras), then ``trifinger-hrl run`` drives the stand-in robot frontend. The
 simulators, torch and matplotlib must be absent and must not be needed.
 """
 
-import glob
-import os
-import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
+from interpreters import REPO, STANDIN, fresh_venv, interpreter, setup_cfg, standin_env
 from trifinger_hrl.extras import EXTRA_OF_MODULE
 
-REPO = Path(__file__).resolve().parents[1]
-STANDIN = Path(__file__).resolve().parent / "standin"
-OLDEST = "3.10"
+SUPPORTED = ("3.10", "3.11", "3.12")
 EXTRAS_ONLY = tuple(EXTRA_OF_MODULE)  # none of them may be installed by the core
 
 
-def _interpreter(version: str) -> str | None:
-    """A Python ``version`` interpreter on this machine (PATH or pyenv), or None."""
-    candidates = [shutil.which(f"python{version}")]
-    candidates += sorted(glob.glob(os.path.expanduser(f"~/.pyenv/versions/{version}*/bin/python")))
-    for candidate in filter(None, candidates):
-        probe = subprocess.run(
-            [candidate, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        if probe.returncode == 0 and probe.stdout.strip() == version:
-            return candidate
-    return None
-
-
-def test_requires_python_matches_the_oldest_checked_interpreter():
+def test_requires_python_matches_the_checked_interpreters():
     import tomllib
 
-    project = tomllib.loads((REPO / "pyproject.toml").read_text())
-    assert project["project"]["requires-python"].startswith(f">={OLDEST}")
-    assert project["tool"]["ruff"]["target-version"] == "py" + OLDEST.replace(".", "")
+    requires = setup_cfg()["options"]["python_requires"]
+    assert requires == f">={SUPPORTED[0]},<3.{int(SUPPORTED[-1].split('.')[1]) + 1}"
+    tools = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]
+    assert tools["ruff"]["target-version"] == "py" + SUPPORTED[0].replace(".", "")
 
 
 @pytest.mark.slow
-def test_core_install_runs_the_robot_loop_without_the_extras(tmp_path):
-    python = _interpreter(OLDEST)
+@pytest.mark.parametrize("version", SUPPORTED)
+def test_core_install_runs_the_robot_loop_without_the_extras(tmp_path, version):
+    python = interpreter(version)
     if python is None:
-        pytest.skip(f"no Python {OLDEST} interpreter on this machine (PATH or ~/.pyenv)")
-    venv = tmp_path / "venv"
-    subprocess.run([python, "-m", "venv", str(venv)], check=True)
-    bin_dir = venv / "bin"
-    install = subprocess.run(
-        [str(bin_dir / "python"), "-m", "pip", "install", "--quiet", str(REPO)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert install.returncode == 0, install.stderr[-3000:]
+        pytest.skip(f"no Python {version} interpreter on this machine (PATH or ~/.pyenv)")
+    bin_dir = fresh_venv(python, tmp_path / "venv", str(REPO))
     absent = subprocess.run(
         [
             str(bin_dir / "python"),
@@ -72,7 +44,7 @@ def test_core_install_runs_the_robot_loop_without_the_extras(tmp_path):
         check=True,
     )
     assert absent.stdout.strip() == "[]", f"the core install pulled {absent.stdout}"
-    env = dict(os.environ, PYTHONPATH=str(STANDIN), TRIFINGER_STANDIN_STATIC="1")
+    env = standin_env(PYTHONPATH=str(STANDIN))
     log = tmp_path / "log.npz"
     run = subprocess.run(
         [str(bin_dir / "trifinger-hrl"), "run", "[[0, [0, 0, 0.06]]]", "--steps", "300"]
