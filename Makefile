@@ -53,11 +53,11 @@ train-mujoco: venv
 ablation: venv
 	$(BIN)/trifinger-hrl ablation --n 10 --seed 0 --out ablation
 
-# The variants × 3 training seeds on MuJoCo, with bootstrap intervals (docs/parallel.md);
-# about 7 core-hours (3.5 h on 2 cores, docs/results.md); a Ray cluster (RAY_ADDRESS) cuts it;
-# re-running resumes.
+# The variants × 3 training seeds on MuJoCo, with bootstrap intervals (docs/parallel.md):
+# about 8 core-hours; each finished trial is committed as a record under results/, and
+# re-running resumes from them. A Ray cluster (RAY_ADDRESS) cuts it.
 sweep: venv
-	$(BIN)/trifinger-hrl sweep --out sweep
+	$(BIN)/trifinger-hrl sweep --out results/sweep/paper-ablation --commit
 
 # Score over cube mass × cube friction × tracking noise on MuJoCo (36 cells × 3 episodes);
 # re-running resumes from the episodes already in robustness/cells/.

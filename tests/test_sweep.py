@@ -226,3 +226,6 @@ def test_differences_are_paired_by_trajectory_and_seeds_replicate():
     assert diffs["TP+CP", "TP", "nominal"].mean == pytest.approx(100.0)
     assert diffs["TP+CP", "TP", "nominal"].verdict == "better"  # the spread cancels
     assert diffs["TP+CP", "TP", "perturbed"].verdict == "worse"
+    halves = {(c.variant, c.dynamics): c.halves for c in comparisons(records)}
+    first, second = halves["TP+CP", "nominal"]  # trajectories (0, 1) and (2,)
+    assert first.mean == pytest.approx((100.0 + 105.0) / 2) and second.mean == pytest.approx(95.0)

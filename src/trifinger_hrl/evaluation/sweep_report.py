@@ -9,8 +9,9 @@ on held-back trajectory ``j`` (every trial plays the same trajectories):
   spread across seeds (the standard deviation of the seed means): training seeds are
   the unit of replication for a claim about training;
 - paired differences, by trajectory: ``d_j = m_j(A) − m_j(B)`` for each variant against
-  TP, TP+CP+DR against TP+CP and TP+CP+DR-map against TP+CP+DR. An interval that
-  holds 0 is a tie.
+  TP, TP+CP+DR against TP+CP and TP+CP+DR-map against TP+CP+DR, over all trajectories
+  and on each of their two disjoint halves (a result must hold on both). An interval
+  that holds 0 is a tie.
 
 Intervals are ``scipy.stats.bootstrap``'s percentile intervals of the mean (10 000
 resamples, a fixed seed), shown with the standard error ``σ/√n``.
@@ -88,7 +89,8 @@ class Comparison:
     variant: str
     against: str
     dynamics: str
-    difference: Interval  # paired by trajectory, mean over seeds first
+    difference: Interval  # paired by trajectory, mean over seeds first; all trajectories
+    halves: tuple[Interval, Interval]  # the same on each disjoint half of the trajectories
 
 
 @dataclass(frozen=True)
@@ -146,7 +148,9 @@ def comparisons(records: list[TrialRecord]) -> list[Comparison]:
                 a = _scores([r for r in records if r.variant == variant], dynamics)
                 b = _scores([r for r in records if r.variant == against], dynamics)
                 d = a.mean(axis=0) - b.mean(axis=0)
-                out.append(Comparison(variant, against, dynamics, mean_interval(d)))
+                first, second = np.array_split(d, 2)
+                halves = (mean_interval(first), mean_interval(second))
+                out.append(Comparison(variant, against, dynamics, mean_interval(d), halves))
     return out
 
 
@@ -228,10 +232,18 @@ def sweep_markdown(report: SweepReport) -> str:
             )
         pairs = [c for c in report.comparisons if c.dynamics == dynamics]
         if pairs:
-            lines += ["", "| paired by trajectory | difference | verdict |", "|---|---:|---|"]
+            n = plan.eval_n
+            first = f"{plan.eval_seed}–{plan.eval_seed + (n + 1) // 2 - 1}"
+            second = f"{plan.eval_seed + (n + 1) // 2}–{plan.eval_seed + n - 1}"
+            lines += [
+                "",
+                f"| paired by trajectory | all {n} | verdict | {first} | {second} |",
+                "|---|---:|---|---:|---:|",
+            ]
             lines += [
                 f"| {c.variant} − {c.against} | {_interval(c.difference, sign=True)} "
-                f"| {c.difference.verdict} |"
+                f"| {c.difference.verdict} | {_interval(c.halves[0], sign=True)} "
+                f"| {_interval(c.halves[1], sign=True)} |"
                 for c in pairs
             ]
     return "\n".join(lines) + "\n"
