@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test eval bench calibrate regrasp-table train train-mujoco ablation sweep robustness standin lint clean
+.PHONY: venv demo test test-fast eval bench calibrate regrasp-table train train-mujoco ablation sweep robustness standin lint clean
 
 venv: $(STAMP)
 
@@ -21,6 +21,10 @@ demo: venv
 
 test: venv
 	$(BIN)/python -m pytest -q
+
+# The edit loop: the tests not marked slow (no simulator episodes, no fresh installs).
+test-fast: venv
+	$(BIN)/python -m pytest -q -m "not slow"
 
 eval: venv
 	$(BIN)/trifinger-hrl evaluate --n 10 --seed 0 --out eval

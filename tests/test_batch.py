@@ -12,7 +12,7 @@ from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer
 from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.episode import run_episode
-from trifinger_hrl.task import sample_trajectory, step_cost, step_costs
+from trifinger_hrl.task import sample_trajectory
 
 STEPS = 2500  # approach (1.4 s), grasp (0.3 s) and the first 0.8 s of carrying
 
@@ -20,17 +20,6 @@ STEPS = 2500  # approach (1.4 s), grasp (0.3 s) and the first 0.8 s of carrying
 @pytest.fixture(scope="module")
 def kinematics():
     return ClosedFormKinematics()
-
-
-def test_step_costs_match_the_official_function():
-    trajectory = sample_trajectory(3)
-    official = trajectory.to_official()
-    rng = np.random.default_rng(0)
-    steps = rng.integers(0, robot.EPISODE_STEPS, 200)
-    positions = rng.uniform(-0.2, 0.2, (200, 3))
-    goals = np.array([trajectory.active_goal(t) for t in steps])
-    expected = [step_cost(official, t, p) for t, p in zip(steps, positions, strict=True)]
-    np.testing.assert_allclose(step_costs(goals, positions), expected, rtol=1e-14, atol=0)
 
 
 @pytest.mark.parametrize("name", ["heuristic", "sac"])

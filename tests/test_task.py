@@ -3,8 +3,9 @@ import json
 import numpy as np
 import pytest
 
+from trifinger_hrl import official as official_modules
 from trifinger_hrl import robot
-from trifinger_hrl.official import mct
+from trifinger_hrl.official import mct, move_cube
 from trifinger_hrl.task import (
     InvalidTrajectoryError,
     episode_score,
@@ -12,7 +13,7 @@ from trifinger_hrl.task import (
     load_trajectory_set,
     parse_trajectory,
     sample_trajectory,
-    step_cost,
+    step_costs,
 )
 
 GOOD = [[0, [0.0, 0.0, 0.05]], [30000, [0.05, 0.02, 0.08]], [40000, [-0.04, 0.0, 0.0325]]]
@@ -98,20 +99,42 @@ def test_active_goal_matches_official(trajectory):
     assert trajectory.next_switch_step(115000) is None
 
 
-def test_cost_and_score_match_official(trajectory):
+def test_the_cost_reads_official_ranges_that_still_exist():
+    """``official`` is the one place that reads trifinger_simulation's private ranges."""
+    assert official_modules.COST_RANGE_XY_M == 2 * move_cube._ARENA_RADIUS == 0.39
+    assert official_modules.COST_RANGE_Z_M == move_cube._max_height == 0.1
+
+
+def test_cost_and_score_equal_the_official_functions_bit_for_bit(trajectory):
     rng = np.random.default_rng(0)
     official = trajectory.to_official()
-    steps = rng.integers(0, robot.EPISODE_STEPS, 50)
-    positions = rng.uniform([-0.1, -0.1, 0.03], [0.1, 0.1, 0.1], (50, 3))
-    for t, p in zip(steps, positions, strict=True):
-        assert step_cost(official, int(t), p) == mct.evaluate_state(official, int(t), p)
+    steps = rng.integers(0, robot.EPISODE_STEPS, 2000)
+    positions = rng.uniform(-0.25, 0.25, (2000, 3))
+    goals = np.array([trajectory.active_goal(int(t)) for t in steps])
+    expected = [
+        mct.evaluate_state(official, int(t), p) for t, p in zip(steps, positions, strict=True)
+    ]
+    assert step_costs(goals, positions).tolist() == expected
+    # over whole arrays of steps, as the loops call it
+    np.testing.assert_array_equal(
+        step_costs(goals.reshape(40, 50, 3), positions.reshape(40, 50, 3)).ravel(), expected
+    )
     cube = rng.uniform([-0.1, -0.1, 0.03], [0.1, 0.1, 0.1], (200, 3))
-    expected = -sum(mct.evaluate_state(official, t, p) for t, p in enumerate(cube))
-    assert episode_score(trajectory, cube) == pytest.approx(expected, rel=1e-12)
+    score = 0.0
+    for t, p in enumerate(cube):  # the official replay's accumulation
+        score -= mct.evaluate_state(official, t, p)
+    assert episode_score(trajectory, cube) == score
     # difficulty-3 formula, by hand, for one point
     goal = trajectory.active_goal(0)
     p = goal + np.array([0.03, 0.04, -0.01])
-    assert step_cost(official, 0, p) == pytest.approx((0.05 / 0.39 + 0.01 / 0.1) / 2)
+    assert step_costs(goal, p) == pytest.approx((0.05 / 0.39 + 0.01 / 0.1) / 2)
+
+
+def test_goals_of_steps_follow_the_official_active_goal(trajectory):
+    official = trajectory.to_official()
+    goals = trajectory.goals_of_steps(29_990, 30_010)
+    expected = [mct.get_active_goal(official, t) for t in range(29_990, 30_010)]
+    np.testing.assert_array_equal(goals, expected)
 
 
 def test_trajectory_set_file(tmp_path, trajectory):

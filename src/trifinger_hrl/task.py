@@ -62,6 +62,11 @@ class Trajectory:
         """Goal position [m] active at step ``t``."""
         return self.goals_world_m[self.goal_index(t)]
 
+    def goals_of_steps(self, start: int, stop: int) -> np.ndarray:
+        """The goal position [m] active at each step ``start … stop − 1``, shape (…, 3)."""
+        index = np.searchsorted(self.start_steps, np.arange(start, stop), side="right") - 1
+        return self.goals_world_m[index]
+
     def next_switch_step(self, t: int) -> int | None:
         """First step after ``t`` at which the goal changes, or None."""
         i = self.goal_index(t) + 1
@@ -232,31 +237,27 @@ def sample_trajectory(seed: int) -> Trajectory:
     return parse_trajectory(mct.sample_goal())
 
 
-def step_cost(trajectory: OfficialTrajectory, t: int, cube_pos_world: Sequence[float]) -> float:
-    """Official cost of step ``t`` (pass ``Trajectory.to_official()``, computed once)."""
-    from trifinger_hrl.official import mct
-
-    return float(mct.evaluate_state(trajectory, t, cube_pos_world))
-
-
 def step_costs(goal_world_m: np.ndarray, cube_pos_world_m: np.ndarray) -> np.ndarray:
-    """``step_cost`` of many steps at once: goals and positions (…, 3) → costs (…).
+    """The official per-step cost of many steps at once: goals and cube positions [m]
+    (…, 3) → costs (…); the one implementation of the score.
 
-    The official formula (``move_cube.evaluate_state``, difficulty 3) over arrays; it
-    agrees with the official function to rounding (tested).
+    ``cost = (‖Δxy‖ / d_xy + |Δz| / d_z) / 2`` with the official ranges
+    ``d_xy, d_z`` (``official.COST_RANGE_XY_M``, ``COST_RANGE_Z_M``): the formula of
+    ``move_cube.evaluate_state`` at difficulty 3, bit for bit (tested on random states).
     """
-    from trifinger_hrl.official import move_cube
+    from trifinger_hrl.official import COST_RANGE_XY_M, COST_RANGE_Z_M
 
     error = np.asarray(goal_world_m) - np.asarray(cube_pos_world_m)
     xy_m = np.sqrt(error[..., 0] * error[..., 0] + error[..., 1] * error[..., 1])
     z_m = np.abs(error[..., 2])
-    return (xy_m / (move_cube._ARENA_RADIUS * 2) + z_m / move_cube._max_height) / 2
+    return (xy_m / COST_RANGE_XY_M + z_m / COST_RANGE_Z_M) / 2
 
 
 def episode_score(trajectory: Trajectory, cube_pos_world: np.ndarray) -> float:
-    """Official score −Σ cost(t) of camera cube positions, shape (T, 3), step t = row t."""
-    official = trajectory.to_official()
-    return -sum(step_cost(official, t, p) for t, p in enumerate(cube_pos_world))
+    """Official score −Σ cost(t) of camera cube positions, shape (T, 3), step t = row t,
+    summed in order as the official replay adds."""
+    costs = step_costs(trajectory.goals_of_steps(0, len(cube_pos_world)), cube_pos_world)
+    return -sum(costs.tolist())
 
 
 PAPER_REWARD_WEIGHT = 0.001

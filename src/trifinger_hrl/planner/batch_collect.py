@@ -139,8 +139,7 @@ class RoundRunner:
         )
         self.actor = plan.actor
         self.rng = np.random.default_rng(list(plan.noise_seed))
-        self.start_steps = [trajectory.start_steps for trajectory in trajectories]
-        self.goals = [trajectory.goals_world_m for trajectory in trajectories]
+        self.trajectories = trajectories
         self.pending_obs = np.zeros((self.n_train, OBS_DIM), np.float32)
         self.pending_action = np.zeros((self.n_train, ACTION_DIM), np.float32)
         self.pending_k = np.full(self.n_train, -1)  # tick the pending decision was made
@@ -201,8 +200,8 @@ class RoundRunner:
 
     def _close(self, i: int, next_obs: np.ndarray, done: bool) -> None:
         k0, k = int(self.pending_k[i]), self.loop.k
-        index = np.searchsorted(self.start_steps[i], np.arange(k0, k), side="right") - 1
-        tracking = paper_reward(self.goals[i][index], self.loop.cube_pos_world_m[k0:k, i])
+        goals = self.trajectories[i].goals_of_steps(k0, k)
+        tracking = paper_reward(goals, self.loop.cube_pos_world_m[k0:k, i])
         drops = int(self.policy.drops_per_episode[i]) - int(self.pending_drops[i])
         reward = tracking - self.config.drop_penalty * drops
         c = self.closed

@@ -166,8 +166,7 @@ def run_batch(
 
 
 def _result(policy, safety, i, trajectory, cube_pos_world_m, saturated_ticks, n_steps, wall_s):
-    index = np.searchsorted(trajectory.start_steps, np.arange(n_steps), side="right")
-    goal_world_m = trajectory.goals_world_m[index - 1]
+    goal_world_m = trajectory.goals_of_steps(0, n_steps)
     cost = step_costs(goal_world_m, cube_pos_world_m)
     counts = safety.counts_of(i)
     return EpisodeResult(

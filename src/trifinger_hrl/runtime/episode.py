@@ -3,9 +3,9 @@
 Tick ``k`` appends the action computed from the observations of step ``k − 1``
 (the first is a hold at the default joint positions), as on the real robot where
 an observation for step ``t`` exists only once the action for ``t`` is queued.
-Every command passes the ``SafetyLayer``. The per-step cost uses the camera's
-``filtered_object_pose`` at the ``t`` that ``append_desired_action`` returns,
-exactly as the official replay does.
+Every command passes the ``SafetyLayer``. The per-step cost (``task.step_costs``)
+uses the camera's ``filtered_object_pose`` at the ``t`` that ``append_desired_action``
+returns, exactly as the official replay does.
 
 The loop follows the time index the platform returns, not its own tick count. The
 real robot does not wait: when a command comes late it repeats the previous one and
@@ -28,7 +28,7 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
 from trifinger_hrl.platform.safety import InterventionCounts, SafetyConfig, SafetyLayer
 from trifinger_hrl.runtime.policy import Policy
-from trifinger_hrl.task import Trajectory, step_cost
+from trifinger_hrl.task import Trajectory, step_costs
 
 
 @dataclass(frozen=True)
@@ -125,13 +125,11 @@ class EpisodeLoop:
         self.n_steps = n_steps
         self.on_tick = on_tick
         self.score = score
-        self._official = trajectory.to_official()
         policy.reset(trajectory)
         self.safety = SafetyLayer(safety_config)
         self.cube_pos_world_m = np.empty((n_steps, 3))
         self.cost = np.zeros(n_steps)
-        index = np.searchsorted(trajectory.start_steps, np.arange(n_steps), side="right")
-        self.goal_world_m = trajectory.goals_world_m[index - 1]  # active goal per step
+        self.goal_world_m = trajectory.goals_of_steps(0, n_steps)  # active goal per step
         self.k = 0  # time steps done: the next time index expected
         self.last_t = -1  # time index of the last tick
         self.ticks = 0  # ticks of this loop (fewer than time steps when it was late)
@@ -181,8 +179,7 @@ class EpisodeLoop:
             rows = slice(self.k, last + 1)  # those rows get the pose seen now
             self.cube_pos_world_m[rows] = scored_obs.filtered_object_pose.position
             if self.score:
-                for row in range(self.k, last + 1):
-                    self.cost[row] = step_cost(self._official, row, self.cube_pos_world_m[row])
+                self.cost[rows] = step_costs(self.goal_world_m[rows], self.cube_pos_world_m[rows])
             saturated = np.abs(robot_obs.torque) >= SATURATED_TORQUE_NM
             self.saturated_ticks_per_finger += saturated.reshape(robot.N_FINGERS, 3).any(axis=1)
             self.ticks += 1
