@@ -8,14 +8,14 @@ Episode ``i`` behaves bit for bit as ``make_platform("mujoco", dynamics=samples[
   0.396 N·m clip, safety damping, the clip again), computed on (N, 9) arrays from the
   state before the step; NaN in a joint target means no PD for that joint, as the
   official ``Action``'s default;
-- the command latency of ``RandomizedPlatform``: each episode applies the action
-  appended ``latency_steps`` ticks earlier, holds (zero torque, joints at
-  ``robot.JOINT_POS_DEFAULT_RAD``) first;
+- the command latency of ``RandomizedPlatform`` (``latency_noise.CommandLatency``, the
+  same code): each episode applies the action appended ``latency_steps`` ticks
+  earlier, holds (zero torque, joints at ``robot.JOINT_POS_DEFAULT_RAD``) first;
 - the camera of ``TriFingerPlatform``: a frame every 100 steps, published
   ``camera_delay_steps`` later (each episode its own delay, hence its own schedule);
-- the position noise of ``RandomizedPlatform``: one ``N(0, σ²)`` draw per axis from the
-  episode's own ``np.random.default_rng(noise_seed)``, made by the first
-  ``camera_observation`` call that sees a new frame timestamp.
+- the position noise of ``RandomizedPlatform`` (``latency_noise.FrameNoise``): one
+  ``N(0, σ²)`` draw per axis from the episode's own ``np.random.default_rng(noise_seed)``,
+  made by the first ``camera_observation`` call that sees a new frame timestamp.
 
 Each episode has its own ``MjData``; episodes with equal physics share one
 ``MjModel``. The datas are stepped with ``mujoco.mj_step`` in a loop
@@ -34,7 +34,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.platform.arrays import CameraFrames, RobotStates
-from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
+from trifinger_hrl.platform.latency_noise import CommandLatency, FrameNoise
 from trifinger_hrl.platform.mujoco_model import MujocoPhysics, build_model, physics_of
 from trifinger_hrl.platform.mujoco_sim import (
     CAMERA_RATE_FPS,
@@ -165,25 +165,12 @@ class BatchedMujocoPlatform:
         self._split = (n * _N_JOINTS, 2 * n * _N_JOINTS)
         self._shape = (n, _N_JOINTS)
 
-        # latency: a ring of the last max(latency) + 1 actions, holds where none yet
-        latency = np.array([0 if s is None else int(s.latency_steps) for s in samples])
-        if np.any(latency < 0):
-            raise ValueError(f"latency_steps must be ≥ 0, got {latency.tolist()}")
-        hold = JointCommand.hold()  # what RandomizedPlatform sends through to_platform_action
-        hold_torque = clip_torque(hold.torque)
-        hold_position = clip_joint_targets(hold.position)
-        self._ring_size = int(latency.max()) + 1
-        # row slot·N + i: episode i's torque (target) of the ticks k with k % size = slot
-        self._ring_torque = np.empty((self._ring_size * n, _N_JOINTS))
-        self._ring_position = np.empty((self._ring_size * n, _N_JOINTS))
-        self._ring_torque[:] = hold_torque
-        self._ring_position[:] = hold_position
-        # the rows applied at tick k: those of tick k − latency (a hold before tick 0)
-        self._ring_read = [
-            ((slot - latency) % self._ring_size) * n + np.arange(n)
-            for slot in range(self._ring_size)
-        ]
-        self._uniform_latency = bool(np.all(latency == latency[0]))
+        # latency and position noise: latency_noise, one row per episode
+        self._latency = CommandLatency([0 if s is None else int(s.latency_steps) for s in samples])
+        self._noise = FrameNoise(
+            [None if s is None else s.noise_seed for s in samples],
+            [0.0 if s is None else s.position_noise_std_m for s in samples],
+        )
 
         # camera: per episode, when the next frame may be taken and when the frame in
         # flight is published (_NO_FRAME: none in flight)
@@ -209,15 +196,6 @@ class BatchedMujocoPlatform:
         self._confidence = _read_only(np.ones(n))
         self._true_camera: CameraFrames | None = None
         self._noisy_camera: CameraFrames | None = None
-
-        # position noise: per randomized episode its own generator, drawn per new frame
-        self._noise_rngs = [
-            None if s is None else np.random.default_rng(s.noise_seed) for s in samples
-        ]
-        self._noise_std_m = [0.0 if s is None else s.position_noise_std_m for s in samples]
-        self._noise_m = np.zeros((n, 3))
-        self._seen_timestamp = np.full(n, np.nan)  # NaN: no frame seen yet
-        self._noisy = any(rng is not None for rng in self._noise_rngs)
 
         # robot state: as gathered after the last step, and before it
         self._t = -1
@@ -249,19 +227,7 @@ class BatchedMujocoPlatform:
         position_rad = np.asarray(position_rad, dtype=float)
         self._check_action(torque_Nm, position_rad)
         next_t = self._t + 1
-        if self._ring_size > 1:  # latency: store the action, take the one due now
-            n = self.n
-            slot = next_t % self._ring_size
-            self._ring_torque[slot * n : (slot + 1) * n] = torque_Nm
-            self._ring_position[slot * n : (slot + 1) * n] = position_rad
-            rows = self._ring_read[slot]
-            if self._uniform_latency:
-                start = int(rows[0])
-                torque_Nm = self._ring_torque[start : start + n]
-                position_rad = self._ring_position[start : start + n]
-            else:
-                torque_Nm = np.take(self._ring_torque, rows, axis=0)
-                position_rad = np.take(self._ring_position, rows, axis=0)
+        torque_Nm, position_rad = self._latency.push(next_t, torque_Nm, position_rad)
         if next_t >= self._next_camera_event_t:
             self._camera_update(next_t)
 
@@ -300,14 +266,9 @@ class BatchedMujocoPlatform:
         self._check_t(t)
         observation = self._noisy_camera
         if observation is None:
-            if self._noisy:
-                timestamp = self._camera_timestamp
-                for i in np.flatnonzero(timestamp != self._seen_timestamp):  # new frames
-                    rng = self._noise_rngs[i]
-                    if rng is not None:
-                        self._noise_m[i] = rng.normal(0.0, self._noise_std_m[i], 3)
-                self._seen_timestamp = timestamp.copy()
-                position = _read_only(self._camera_position + self._noise_m)
+            if self._noise.active:
+                noisy = self._noise.observe(self._camera_position, self._camera_timestamp)
+                position = _read_only(noisy)
             else:
                 position = self._camera_position
             observation = self._noisy_camera = CameraFrames(

@@ -8,8 +8,9 @@ platform that has it:
 - physics: cube mass, cube lateral friction, fingertip lateral friction, joint
   damping (PyBullet: ``changeDynamics``; MuJoCo: built into the model);
 - camera delay: the platform's own ``camera_delay_steps``;
-- command latency and object-position noise: the ``RandomizedPlatform`` wrapper.
-  It applies the action appended ``latency_steps`` ticks earlier (the first
+- command latency and object-position noise (``latency_noise``): the
+  ``RandomizedPlatform`` wrapper here, built into ``BatchedMujocoPlatform``. An
+  episode applies the action appended ``latency_steps`` ticks earlier (the first
   ones are holds) and adds one Gaussian offset ``N(0, σ²)`` per axis, unclipped,
   to the object position of each camera frame (σ = ``position_noise_std_m``).
 
@@ -19,13 +20,12 @@ undisturbed one, which the episode loop scores.
 
 from __future__ import annotations
 
-import collections
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.platform.command import JointCommand, to_platform_action
+from trifinger_hrl.platform.latency_noise import CommandLatency, FrameNoise
 
 Range = tuple[float, float]
 
@@ -171,7 +171,8 @@ class NoisyCameraObservation:
 
 
 class RandomizedPlatform:
-    """``TriFingerPlatform`` with command latency and object-position noise.
+    """``TriFingerPlatform`` with command latency and object-position noise
+    (``latency_noise`` with one row).
 
     Everything not overridden is forwarded to the wrapped platform, so it has the
     same interface (``Action``, ``store_action_log``, ``get_timestamp_ms`` …).
@@ -180,35 +181,35 @@ class RandomizedPlatform:
     def __init__(self, platform, sample: DynamicsSample) -> None:
         self._platform = platform
         self.sample = sample
-        self._pending = collections.deque()
-        self._rng = np.random.default_rng(sample.noise_seed)
-        self._frame_timestamp = None
-        self._noise_m = np.zeros(3)
+        self._latency = CommandLatency([sample.latency_steps])
+        self._noise = FrameNoise([sample.noise_seed], [sample.position_noise_std_m])
+        self._k = 0  # actions appended
 
     def __getattr__(self, name):
         return getattr(self._platform, name)
 
     def append_desired_action(self, action):
-        self._pending.append(action)
-        if len(self._pending) > self.sample.latency_steps:
-            applied = self._pending.popleft()
-        else:
-            applied = to_platform_action(self._platform, JointCommand.hold())
-        return self._platform.append_desired_action(applied)
+        if self._latency.delays:
+            torque, position = self._latency.push(
+                self._k, np.asarray(action.torque)[None], np.asarray(action.position)[None]
+            )
+            action = self._platform.Action(torque=torque[0].copy(), position=position[0].copy())
+        self._k += 1
+        return self._platform.append_desired_action(action)
 
     def get_true_camera_observation(self, t: int):
         return self._platform.get_camera_observation(t)
 
     def get_camera_observation(self, t: int) -> NoisyCameraObservation:
         true = self._platform.get_camera_observation(t)
-        timestamp = true.cameras[0].timestamp
-        if timestamp != self._frame_timestamp:  # a new frame: a new noise draw
-            self._frame_timestamp = timestamp
-            self._noise_m = self._rng.normal(0.0, self.sample.position_noise_std_m, 3)
-        poses = []
-        for pose in (true.object_pose, true.filtered_object_pose):
-            position = np.asarray(pose.position, dtype=float) + self._noise_m
-            poses.append(_Pose(position, np.asarray(pose.orientation), pose.confidence))
+        timestamp = np.array([true.cameras[0].timestamp], dtype=float)
+        position = np.asarray(true.object_pose.position, dtype=float)
+        self._noise.observe(position[None], timestamp)
+        poses = [
+            _Pose(np.asarray(pose.position, dtype=float) + self._noise.offset_m[0],
+                  np.asarray(pose.orientation), pose.confidence)
+            for pose in (true.object_pose, true.filtered_object_pose)
+        ]  # fmt: skip
         return NoisyCameraObservation(poses[0], poses[1], list(true.cameras))
 
 
