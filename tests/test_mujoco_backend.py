@@ -162,7 +162,7 @@ def test_randomized_mujoco_platform_has_the_drawn_physics():
     tip_geom = platform._platform._idx.tip_geoms[0]
     assert model.geom_friction[tip_geom, 0] == pytest.approx(0.7 * 0.4)  # the pair's μ
     assert model.dof_damping[0] == pytest.approx(0.01)
-    assert platform._platform._camera_delay_steps == 100
+    assert platform._platform.camera_delay_steps == 100
     with pytest.raises(ValueError, match="known: pybullet, mujoco"):
         make_platform("gazebo", NOMINAL.sample(np.random.default_rng(0)))
 
@@ -175,13 +175,13 @@ def test_physics_defaults_are_pybullets_coefficients():
 
 
 def test_pd_gains_and_torque_safety_are_simfingers():
-    from trifinger_hrl.platform import mujoco_sim
+    from trifinger_hrl.platform import mujoco_batch
 
     finger = make_platform("pybullet").simfinger
-    np.testing.assert_array_equal(mujoco_sim.PD_KP, finger.position_gains)
-    np.testing.assert_array_equal(mujoco_sim.PD_KD, finger.velocity_gains)
-    np.testing.assert_array_equal(mujoco_sim.SAFETY_KD, finger.safety_kd)
-    assert mujoco_sim.MAX_MOTOR_TORQUE_NM == finger.max_motor_torque
+    np.testing.assert_array_equal(mujoco_batch.PD_KP, finger.position_gains)
+    np.testing.assert_array_equal(mujoco_batch.PD_KD, finger.velocity_gains)
+    np.testing.assert_array_equal(mujoco_batch.SAFETY_KD, finger.safety_kd)
+    assert mujoco_batch.MAX_MOTOR_TORQUE_NM == finger.max_motor_torque
 
 
 def test_fingertip_sites_are_pinocchios_fingertips():

@@ -7,8 +7,7 @@ import pytest
 
 from trifinger_hrl import robot
 from trifinger_hrl.platform import make_platform
-from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.platform.mujoco_sim import PUSH_SENSOR_NO_CONTACT
+from trifinger_hrl.platform.mujoco_batch import PUSH_SENSOR_NO_CONTACT, BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import DynamicsSample
 
 SAMPLES = (

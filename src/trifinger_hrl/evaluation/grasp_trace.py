@@ -34,8 +34,11 @@ from trifinger_hrl.evaluation.recovery import CARRY, RELEASE
 from trifinger_hrl.evaluation.rollout import episode_dynamics
 from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
 from trifinger_hrl.planner.policies import load_policy
-from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.platform.mujoco_sim import PUSH_SENSOR_NO_CONTACT, PUSH_SENSOR_SATURATION_N
+from trifinger_hrl.platform.mujoco_batch import (
+    PUSH_SENSOR_NO_CONTACT,
+    PUSH_SENSOR_SATURATION_N,
+    BatchedMujocoPlatform,
+)
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.task import sample_trajectory

@@ -1,13 +1,14 @@
-"""``BatchedMujocoPlatform``: N MuJoCo episodes stepped in lockstep, with array I/O.
+"""``BatchedMujocoPlatform``: N MuJoCo episodes stepped in lockstep, with array I/O; the
+project's one MuJoCo physics (``MujocoTriFingerPlatform`` is its one-row facade with the
+official interface).
 
-Episode ``i`` behaves bit for bit as ``make_platform("mujoco", dynamics=samples[i])``
-(``make_platform("mujoco")`` where the sample is ``None``) driven with
+Episode ``i`` is what ``make_platform("mujoco", dynamics=samples[i])``
+(``make_platform("mujoco")`` where the sample is ``None``) gives when driven with
 ``Action(torque_Nm[i], position_rad[i])`` every tick:
 
-- the torque law of ``MujocoTriFingerPlatform`` (``SimFinger``'s PD gains, the
-  0.396 N·m clip, safety damping, the clip again), computed on (N, 9) arrays from the
-  state before the step; NaN in a joint target means no PD for that joint, as the
-  official ``Action``'s default;
+- the torque law of ``SimFinger`` (its PD gains, the 0.396 N·m clip, safety damping,
+  the clip again), computed on (N, 9) arrays from the state before the step; NaN in a
+  joint target means no PD for that joint, as the official ``Action``'s default;
 - the command latency of ``RandomizedPlatform`` (``latency_noise.CommandLatency``, the
   same code): each episode applies the action appended ``latency_steps`` ticks
   earlier, holds (zero torque, joints at ``robot.JOINT_POS_DEFAULT_RAD``) first;
@@ -36,16 +37,16 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.arrays import CameraFrames, RobotStates
 from trifinger_hrl.platform.latency_noise import CommandLatency, FrameNoise
 from trifinger_hrl.platform.mujoco_model import MujocoPhysics, build_model, physics_of
-from trifinger_hrl.platform.mujoco_sim import (
-    CAMERA_RATE_FPS,
-    MAX_MOTOR_TORQUE_NM,
-    PD_KD,
-    PD_KP,
-    PUSH_SENSOR_NO_CONTACT,
-    PUSH_SENSOR_SATURATION_N,
-    SAFETY_KD,
-)
 from trifinger_hrl.platform.randomized import DynamicsSample
+
+#: ``SimFinger``'s position gains and torque safety, and its push sensor model
+PD_KP = np.array([15.0, 15.0, 9.0] * robot.N_FINGERS)
+PD_KD = np.array([0.5, 1.0, 0.5] * robot.N_FINGERS)
+SAFETY_KD = np.array([0.08, 0.08, 0.04] * robot.N_FINGERS)
+MAX_MOTOR_TORQUE_NM = 0.396  # SimFinger.max_motor_torque
+CAMERA_RATE_FPS = 10
+PUSH_SENSOR_SATURATION_N = 5.0
+PUSH_SENSOR_NO_CONTACT = 0.05
 
 _NO_FRAME = np.iinfo(np.int64).max  # "no frame in flight" in the publication times
 # 0-d arrays: a ufunc converts a Python float on every call (0.2–0.4 µs)
@@ -121,7 +122,14 @@ class BatchedMujocoPlatform:
     read-only). The input arrays are copied where they are kept (the latency ring).
     """
 
-    def __init__(self, samples: Sequence[DynamicsSample | None]) -> None:
+    def __init__(
+        self,
+        samples: Sequence[DynamicsSample | None],
+        *,
+        physics: Sequence[MujocoPhysics] | None = None,
+        initial_joint_pos_rad: np.ndarray | None = None,
+        initial_object_pose=None,
+    ) -> None:
         import mujoco
 
         samples = tuple(samples)
@@ -132,12 +140,13 @@ class BatchedMujocoPlatform:
         self.samples = samples
         self._mj_step = mujoco.mj_step
 
+        self._physics = tuple(physics_of(s) for s in samples) if physics is None else tuple(physics)
+        if len(self._physics) != n:
+            raise ValueError(f"{len(self._physics)} physics for {n} episodes")
         built: dict[MujocoPhysics, tuple] = {}
-        for sample in samples:
-            physics = physics_of(sample)
-            if physics not in built:
-                built[physics] = build_model(physics)
-        self._physics = tuple(physics_of(s) for s in samples)
+        for p in self._physics:
+            if p not in built:
+                built[p] = build_model(p)
         self.models = tuple(built[p][0] for p in self._physics)
         layouts = {
             (idx.joints.start, idx.joints.stop, idx.cube_qpos, idx.touch.start, idx.touch.stop)
@@ -150,14 +159,23 @@ class BatchedMujocoPlatform:
         self.time_step_s = timesteps.pop()
         self._camera_interval_steps = round((1.0 / CAMERA_RATE_FPS) / self.time_step_s)
 
-        # the initial state of MujocoTriFingerPlatform(): robot at the default
-        # position, cube at the start pose, mj_forward
+        # the initial state: robot at the default position (or the one given), cube at
+        # the start pose (or the one given, quaternion x y z w), mj_forward
+        if initial_joint_pos_rad is None:
+            initial_joint_pos_rad = robot.JOINT_POS_DEFAULT_RAD
+        if initial_object_pose is None:
+            cube_position = np.array(robot.INITIAL_CUBE_POS_WORLD)
+            cube_orientation_xyzw = np.array([0.0, 0.0, 0.0, 1.0])
+        else:
+            cube_position = np.asarray(initial_object_pose.position, dtype=float)
+            cube_orientation_xyzw = np.asarray(initial_object_pose.orientation, dtype=float)
+        self.indices = idx
         self.datas = tuple(mujoco.MjData(m) for m in self.models)
         c = idx.cube_qpos
         for model, data in zip(self.models, self.datas, strict=True):
-            data.qpos[idx.joints] = np.array(robot.JOINT_POS_DEFAULT_RAD, dtype=float)
-            data.qpos[c : c + 3] = np.array(robot.INITIAL_CUBE_POS_WORLD)
-            data.qpos[c + 3 : c + 7] = np.roll(np.array([0.0, 0.0, 0.0, 1.0]), 1)  # w x y z
+            data.qpos[idx.joints] = np.array(initial_joint_pos_rad, dtype=float)
+            data.qpos[c : c + 3] = cube_position
+            data.qpos[c + 3 : c + 7] = np.roll(cube_orientation_xyzw, 1)  # → w x y z
             mujoco.mj_forward(model, data)
         self._pairs = tuple(zip(self.models, self.datas, strict=True))
 
@@ -208,17 +226,31 @@ class BatchedMujocoPlatform:
     # --- stepping ---------------------------------------------------------------
 
     @property
+    def camera_delay_steps(self) -> np.ndarray:
+        """(N,) steps from each episode's frame trigger to its publication (read-only)."""
+        return _read_only(self._camera_delay_steps.copy())
+
+    @property
     def t(self) -> int:
         """The time index of the last step (−1 before the first)."""
         return self._t
 
-    def step(self, torque_Nm: np.ndarray, position_rad: np.ndarray) -> int:
+    def step(
+        self,
+        torque_Nm: np.ndarray,
+        position_rad: np.ndarray,
+        kp: np.ndarray | None = None,
+        kd: np.ndarray | None = None,
+    ) -> int:
         """Append one action per episode and advance all episodes one step.
 
         Args:
             torque_Nm: (N, 9) feed-forward joint torques [N·m], finite.
             position_rad: (N, 9) joint targets of the platform PD [rad]; NaN: no target
                 for that joint (a row of NaN: pure torque control).
+            kp, kd: (N, 9) PD gains of the official ``Action`` (NaN: ``SimFinger``'s
+                default for that joint); ``None``: the defaults everywhere. Not delayed
+                by latency (the official facade has none).
 
         Returns:
             The new time index ``t``.
@@ -231,7 +263,7 @@ class BatchedMujocoPlatform:
         if next_t >= self._next_camera_event_t:
             self._camera_update(next_t)
 
-        torque = self._apply(torque_Nm, position_rad)
+        torque = self._apply(torque_Nm, position_rad, kp, kd)
         self._views.set_torque(torque)
         self._torque = torque
         self._before = self._after
@@ -330,12 +362,13 @@ class BatchedMujocoPlatform:
             state[b:].reshape(n, _N_TIPS),
         )
 
-    def _apply(self, torque_Nm: np.ndarray, position_rad: np.ndarray) -> np.ndarray:
-        """``MujocoTriFingerPlatform._apply`` on (N, 9) arrays, from the state before the step."""
+    def _apply(self, torque_Nm, position_rad, kp=None, kd=None) -> np.ndarray:
+        """``SimFinger``'s torque law on (N, 9) arrays, from the state before the step:
+        ``clip(clip(τ + kp·(q* − q) − kd·q̇) − kd_safety·q̇)``, no PD where q* is NaN."""
         q, qd, _ = self._after
         pd = position_rad - q
-        pd *= PD_KP
-        pd -= PD_KD * qd
+        pd *= PD_KP if kp is None else np.where(np.isnan(kp), PD_KP, kp)
+        pd -= (PD_KD if kd is None else np.where(np.isnan(kd), PD_KD, kd)) * qd
         no_target = np.isnan(position_rad)
         if np.count_nonzero(no_target):
             # no PD where the target is NaN: SimFinger adds 0.0 there, and leaves the
