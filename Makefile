@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv demo test test-fast eval bench calibrate regrasp-table train train-mujoco ablation sweep robustness standin lint clean
+.PHONY: venv demo docs test test-fast eval bench calibrate regrasp-table train train-mujoco ablation sweep robustness standin lint clean
 
 venv: $(STAMP)
 
@@ -71,6 +71,10 @@ robustness: venv
 # ./run against the stand-in robot (tests/standin): clean, each real-robot flaw alone, all four.
 standin: venv
 	$(BIN)/python tests/standin/run_flaws.py --out standin_flaws
+
+# docs/commands.md's reference, from the parser (a test fails when it is stale).
+docs: venv
+	$(BIN)/python -m trifinger_hrl.cli_reference docs/commands.md
 
 lint: venv
 	$(BIN)/ruff check src tests evaluate_policy.py setup.py
