@@ -47,5 +47,6 @@ def test_a_page_without_the_markers_is_refused(tmp_path):
     done = run(".venv/bin/python", "-m", "trifinger_hrl.cli_reference", str(page))
     assert done.returncode == 0, done.stderr
     text = page.read_text()
-    assert "STALE-LINE" not in text and text.startswith("intro\n") and text.endswith(f"{END}\nrest\n")
+    assert "STALE-LINE" not in text and text.startswith("intro\n")
+    assert text.endswith(f"{END}\nrest\n")
     assert "trifinger-hrl demo" in text
