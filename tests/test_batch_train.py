@@ -27,6 +27,7 @@ from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.planner.training_log import EPISODE_COLUMNS
 from trifinger_hrl.task import paper_reward
 
 BIN = Path(sys.executable).parent
@@ -233,9 +234,7 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     saved = json.loads((out / "options.json").read_text())
     assert (saved["gamma"], saved["envs"], saved["workers"]) == (0.9, 3, 1)
     episodes = (out / "episodes.csv").read_text().splitlines()
-    assert episodes[0] == (
-        "step,episode,paper_reward,reward,official_score,wall_s,drops,cube_mass_g,tip_cube_mu"
-    )
+    assert episodes[0] == ",".join(EPISODE_COLUMNS)
     assert [int(row.split(",")[1]) for row in episodes[1:]] == list(range(1, int(stop) + 1))
     assert all(row.endswith(",94.0,0.5") for row in episodes[1:])  # --no-dr: the nominal cube
     evaluations = (out / "evaluations.csv").read_text().splitlines()
@@ -299,7 +298,7 @@ def _session_dirs(pids) -> set[str]:
 
 
 def test_a_resumed_log_keeps_the_columns_it_was_started_with(tmp_path):
-    from trifinger_hrl.planner.train import _append_csv
+    from trifinger_hrl.planner.training_log import append_csv as _append_csv
 
     path = tmp_path / "episodes.csv"
     path.write_text("step,episode,drops\n1,1,0\n")  # written by an older version

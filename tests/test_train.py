@@ -15,6 +15,7 @@ import pytest
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.planner.training_log import EPISODE_COLUMNS, EVALUATION_COLUMNS
 from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
@@ -88,7 +89,12 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
     assert (out / "best_model.zip").is_file() and (out / "evaluations.csv").is_file()
     assert (out / "logs" / "session_1").is_dir() and (out / "logs" / "session_2").is_dir()
     rows = (out / "episodes.csv").read_text().splitlines()
-    assert rows[0].startswith("step,episode,paper_reward") and len(rows) >= 3
+    assert rows[0] == ",".join(EPISODE_COLUMNS) and len(rows) >= 3  # the batched path's too
+    assert rows[1].endswith(",94.0,0.5")  # the nominal cube
+    evaluations = (out / "evaluations.csv").read_text().splitlines()
+    assert evaluations[0] == ",".join(EVALUATION_COLUMNS)
+    best = json.loads((out / "best.json").read_text())
+    assert set(best) == {"episodes", "step", "official_score"}
 
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
     result = run_episode(

@@ -32,6 +32,7 @@ from trifinger_hrl.planner.env import PlannerEnvConfig, draw_episode
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM
+from trifinger_hrl.planner.training_log import EpisodeSummary
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import cube_mass_and_mu
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
@@ -95,16 +96,6 @@ class Transitions:
 
     def __len__(self) -> int:
         return len(self.rewards)
-
-
-@dataclass(frozen=True)
-class EpisodeSummary:
-    score: float  # official score
-    drops: int
-    paper_reward: float  # Σ tracking reward (training rows; 0 for evaluation rows)
-    episode_return: float  # Σ r_j (training rows; 0 for evaluation rows)
-    cube_mass_kg: float  # the episode's drawn cube
-    tip_cube_mu: float  # its drawn tip–cube friction coefficient (cube × tip)
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from trifinger_hrl.atomic import atomic_path
 from trifinger_hrl.parallel import ActorGroup, actor_group
 from trifinger_hrl.planner.batch_collect import (
     EpisodeDraw,
@@ -131,16 +132,9 @@ def _needs_evaluation(state: dict, options: TrainOptions) -> bool:
 
 
 def _record_evaluation(state: dict, scores: list[float], snapshot: _Snapshot, log) -> None:
-    """One ``evaluations.csv`` row for the model of ``snapshot`` (none without scores);
-    it becomes ``best_model`` if it is the best so far."""
-    if not scores:
-        return
-    score = float(np.mean(scores))
-    log.evaluation(state, score, snapshot.episodes, snapshot.steps)
-    state["evaluated_at"] = snapshot.episodes
-    if state["best_score"] is None or score > state["best_score"]:
-        state["best_score"] = score
-        log.best(score, snapshot.episodes, snapshot.model_zip, snapshot.actor)
+    """The evaluation of ``snapshot``'s model in the run's log (``TrainingLog``: its row,
+    and ``best_model`` if it is the best so far)."""
+    log.evaluation(state, scores, snapshot.episodes, snapshot.steps, snapshot.save)
 
 
 @dataclass(frozen=True)
@@ -152,6 +146,12 @@ class _Snapshot:
     actor: NumpyActor  # its deterministic actor
     episodes: int  # training episodes behind it
     steps: int  # decisions behind it
+
+    def save(self, out: Path) -> None:
+        """``best_model.zip`` and ``best_model.npz`` in ``out``, each replaced atomically."""
+        with atomic_path(out / "best_model.zip", suffix=".zip") as tmp:
+            Path(tmp).write_bytes(self.model_zip)
+        self.actor.save(out / "best_model.npz")
 
 
 def _snapshot(model, state: dict) -> _Snapshot:

@@ -26,7 +26,12 @@ from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.platform.factory import check_backend, make_platform
-from trifinger_hrl.platform.randomized import NOMINAL, DynamicsRanges, DynamicsSample
+from trifinger_hrl.platform.randomized import (
+    NOMINAL,
+    DynamicsRanges,
+    DynamicsSample,
+    cube_mass_and_mu,
+)
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import EpisodeLoop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
@@ -64,11 +69,13 @@ class HighLevelEnv(gym.Env):
         self.observation_space = gym.spaces.Box(OBS_LOW, OBS_HIGH, (OBS_DIM,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         self._loop: EpisodeLoop | None = None
+        self._cube = (0.0, 0.0)  # (mass [kg], tip–cube μ) of the episode's cube
         self.policy = ContactPlannerPolicy(config=config.skill)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         trajectory, dynamics = draw_episode(self.np_random, self.config.dynamics)
+        self._cube = cube_mass_and_mu(dynamics)
         platform = make_platform(self.config.backend, dynamics, keep_action_log=False)
         self._loop = EpisodeLoop(
             self.policy,
@@ -102,5 +109,7 @@ class HighLevelEnv(gym.Env):
             "ticks": k - k0,
         }
         if loop.done:
-            info["episode_score"] = loop.result().score
+            result = loop.result()
+            info["episode_score"], info["episode_drops"] = result.score, result.drops
+            info["cube_mass_kg"], info["tip_cube_mu"] = self._cube
         return observation, float(sum(terms.values())), loop.done, False, info

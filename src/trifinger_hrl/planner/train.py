@@ -17,39 +17,22 @@ checkpoint before exiting.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import pickle
-import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from trifinger_hrl.atomic import atomic_path, write_text_atomic
 from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.numpy_actor import export_actor
 from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
+from trifinger_hrl.planner.training_log import TrainingLog
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
     write_text_atomic(path, json.dumps(data, indent=2))
-
-
-def _append_csv(path: Path, row: dict) -> None:
-    """Append ``row``; a file that exists keeps its header (a run resumed from an older
-    version of this code keeps its columns, and the new ones are left out)."""
-    new = not path.exists()
-    fieldnames = list(row)
-    if not new:
-        with path.open(newline="") as handle:
-            fieldnames = next(csv.reader(handle), fieldnames)
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=fieldnames, extrasaction="ignore")
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
 
 
 def _make_env(config: PlannerEnvConfig, seed: int):
@@ -195,51 +178,6 @@ def start_at_tp(model, std: float) -> None:
         actor.log_std.bias.fill_(float(np.log(std)))
 
 
-class _RunLog:
-    """The CSV logs and the best model of the batched path (``batch_train``)."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-
-    def episode(self, state: dict, summary) -> None:
-        _append_csv(
-            self.out / "episodes.csv",
-            {
-                "step": state["steps"],
-                "episode": state["episodes"],
-                "paper_reward": round(summary.paper_reward, 3),
-                "reward": round(summary.episode_return, 3),
-                "official_score": round(summary.score, 1),
-                "wall_s": round(state["wall_s"], 1),
-                "drops": summary.drops,
-                "cube_mass_g": round(summary.cube_mass_kg * 1000.0, 1),
-                "tip_cube_mu": round(summary.tip_cube_mu, 3),
-            },
-        )
-
-    def evaluation(self, state: dict, score: float, trained_on: int, trained_steps: int) -> None:
-        """An evaluation of the model trained on ``trained_on`` episodes (``trained_steps``
-        decisions)."""
-        _append_csv(
-            self.out / "evaluations.csv",
-            {
-                "step": trained_steps,
-                "official_score": round(score, 1),
-                "wall_s": round(state["wall_s"], 1),
-                "episodes": trained_on,
-            },
-        )
-
-    def best(self, score: float, trained_on: int, model_zip: bytes, actor) -> None:
-        """The model the evaluation followed (``SAC.save``'s bytes) and its numpy actor."""
-        with atomic_path(self.out / "best_model.zip", suffix=".zip") as tmp:
-            Path(tmp).write_bytes(model_zip)
-        actor.save(self.out / "best_model.npz")
-        _write_json_atomic(
-            self.out / "best.json", {"episodes": trained_on, "official_score": score}
-        )
-
-
 def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, SAC, configure):
     """``--backend mujoco``: rounds of lockstep episodes (``batch_train``)."""
     from trifinger_hrl.planner.batch_train import train_batched
@@ -249,7 +187,7 @@ def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, 
     env = HighLevelEnv(options.env_config())  # its spaces only: the workers run the episodes
     model = _sac_model(SAC, configure, options, env, checkpoint, state)
     # a kill or Ctrl-C keeps the checkpoint of the last complete round
-    train_batched(options, model, state, checkpoint, options.out, _RunLog(options.out))
+    train_batched(options, model, state, checkpoint, options.out, TrainingLog(options.out))
     if not (options.out / "best_model.zip").exists():  # no evaluation seeds
         _save_best(model, options.out)
     return options.out / "best_model.zip"
@@ -265,9 +203,10 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
 
     with silenced_stderr():  # SB3 imports the old gym where installed, which prints
         from stable_baselines3 import SAC
-        from stable_baselines3.common.callbacks import BaseCallback
         from stable_baselines3.common.logger import configure
         from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from trifinger_hrl.planner.train_callbacks import TrainingProgress
 
     torch.set_num_threads(1)  # tiny networks: threads only fight the simulator for cores
     out = options.out
@@ -301,74 +240,16 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
     model = _sac_model(SAC, configure, options, env, checkpoint, state)
     eval_seeds = options.eval_seed_list()
 
-    class Progress(BaseCallback):
-        """Progress bar and episode log every step; evaluation and checkpoint after each
-        collected step (its transition is in the buffer, its updates not yet done)."""
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=options.steps, initial=self.num_timesteps, unit="decision")
-            self.started = time.perf_counter()
-            self.wall0 = state["wall_s"]
-            self.next_eval = (self.num_timesteps // options.eval_every + 1) * options.eval_every
-            self.tracking = np.zeros(options.envs)  # paper reward of the running episodes
-
-        def _on_step(self) -> bool:
-            state["wall_s"] = self.wall0 + time.perf_counter() - self.started
-            for i, info in enumerate(self.locals["infos"]):
-                for name, value in info["reward_terms"].items():
-                    self.logger.record_mean(f"reward/{name}", value)
-                self.tracking[i] += info["reward_terms"]["tracking"]
-                if "episode_score" in info:
-                    state["episodes"] += 1
-                    _append_csv(
-                        out / "episodes.csv",
-                        {
-                            "step": self.num_timesteps,
-                            "episode": state["episodes"],
-                            "paper_reward": round(self.tracking[i], 3),
-                            "reward": round(info["episode"]["r"], 3),
-                            "official_score": round(info["episode_score"], 1),
-                            "wall_s": round(state["wall_s"], 1),
-                        },
-                    )
-                    self.tracking[i] = 0.0
-                    self.bar.set_postfix(last_score=f"{info['episode_score']:.0f}")
-            self.bar.update(self.num_timesteps - self.bar.n)
-            return True
-
-        def _on_rollout_end(self) -> None:
-            if self.num_timesteps >= self.next_eval:
-                self.next_eval += options.eval_every
-                self._evaluate()
-            state["steps"] = self.num_timesteps
-            checkpoint.save(self.model, state)
-
-        def _evaluate(self) -> None:
-            scores = evaluate_planner(self.model, config, eval_seeds)
-            score = float(np.mean(scores))
-            self.logger.record("eval/official_score", score)
-            _append_csv(
-                out / "evaluations.csv",
-                {
-                    "step": self.num_timesteps,
-                    "official_score": round(score, 1),
-                    "wall_s": round(state["wall_s"], 1),
-                },
-            )
-            if state["best_score"] is None or score > state["best_score"]:
-                state["best_score"] = score
-                _save_best(self.model, out)
-                _write_json_atomic(
-                    out / "best.json", {"step": self.num_timesteps, "official_score": score}
-                )
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
+    progress = TrainingProgress(
+        options.steps, options.eval_every, state, checkpoint, TrainingLog(out),
+        evaluate=lambda model: evaluate_planner(model, config, eval_seeds),
+        save_model=_save_best,
+    )  # fmt: skip
 
     remaining = options.steps - model.num_timesteps
     try:
         if remaining > 0:
-            model.learn(remaining, callback=Progress(), reset_num_timesteps=False)
+            model.learn(remaining, callback=progress, reset_num_timesteps=False)
     except KeyboardInterrupt:
         checkpoint.save(model, state)
         env.close()
