@@ -15,44 +15,27 @@ import time
 from pathlib import Path
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.sweep_plan import SweepError, SweepPlan
-from trifinger_hrl.evaluation.tick_log import InvalidLogError
+from trifinger_hrl.errors import TrifingerHrlError
+from trifinger_hrl.evaluation.sweep_plan import SweepPlan
 from trifinger_hrl.extras import missing_extra_message
-from trifinger_hrl.parallel import ClusterError
-from trifinger_hrl.planner.learned import InvalidModelError
-from trifinger_hrl.planner.policies import UnknownPolicyError, known_policies, load_policy
-from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
+from trifinger_hrl.planner.policies import known_policies, load_policy
+from trifinger_hrl.planner.train_options import TrainOptions
 from trifinger_hrl.platform.factory import (
     BACKENDS,
     SIMULATORS,
-    PlatformUnavailableError,
-    UnknownBackendError,
     check_backend,
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig
-from trifinger_hrl.skills.grasp_and_carry import SettingError
-from trifinger_hrl.task import InvalidTrajectoryError, load_trajectory, load_trajectory_set
+from trifinger_hrl.task import load_trajectory, load_trajectory_set
 
 EXIT_BAD_INPUT = 2
 EXIT_MISSING_EXTRA = 3
-_USER_ERRORS = (
-    SettingError,
-    TrainingError,
-    InvalidModelError,
-    InvalidTrajectoryError,
-    UnknownPolicyError,
-    PlatformUnavailableError,
-    UnknownBackendError,
-    InvalidLogError,
-    ClusterError,
-)
-
 
 #: ``sweep`` flags that take comma-separated lists
 _LIST_FLAGS = ("variants", "seeds")
 
 
-class CliInputError(ValueError):
+class CliInputError(TrifingerHrlError, ValueError):
     """A command-line argument that cannot be used."""
 
 
@@ -190,7 +173,6 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
 def cmd_robustness(args: argparse.Namespace) -> int:
     from trifinger_hrl.evaluation.robustness import (
-        GridError,
         RobustnessGrid,
         parse_values,
         run_robustness,
@@ -198,20 +180,17 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise CliInputError(f"--workers must be at least 1, got {args.workers}")
-    try:
-        grid = RobustnessGrid(
-            policy=args.policy,
-            backend=args.backend,
-            n=args.n,
-            seed=args.seed,
-            n_steps=args.steps,
-            mass_scales=parse_values(args.mass, "--mass"),
-            friction_scales=parse_values(args.friction, "--friction"),
-            noise_mm=parse_values(args.noise_mm, "--noise-mm"),
-            settings=tuple(args.set),
-        )
-    except GridError as err:
-        raise CliInputError(str(err)) from None
+    grid = RobustnessGrid(
+        policy=args.policy,
+        backend=args.backend,
+        n=args.n,
+        seed=args.seed,
+        n_steps=args.steps,
+        mass_scales=parse_values(args.mass, "--mass"),
+        friction_scales=parse_values(args.friction, "--friction"),
+        noise_mm=parse_values(args.noise_mm, "--noise-mm"),
+        settings=tuple(args.set),
+    )
     cells = len(grid.cells())
     print(f"robustness: {cells} cells × {grid.n} trajectories, policy '{grid.policy}', "
           f"{grid.backend}, {grid.n_steps} steps")  # fmt: skip
@@ -229,26 +208,22 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def cmd_arena_map(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import ArenaMapError, arena_map
+    from trifinger_hrl.evaluation.arena_map import arena_map
 
-    try:
-        path = arena_map(args.reports, args.out)
-    except ArenaMapError as err:
-        raise CliInputError(str(err)) from None
+    path = arena_map(args.reports, args.out)
     print(f"arena map: {path}")
     return 0
 
 
 def cmd_drops(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import ArenaMapError, load_episodes
+    from trifinger_hrl.evaluation.arena_map import load_episodes
     from trifinger_hrl.evaluation.drop_timing import DropTimingError, drop_timing, timing_table
 
     tables = []
     for report in args.reports:
+        episodes = load_episodes([report])
         try:
-            timing = drop_timing(load_episodes([report]))
-        except ArenaMapError as err:
-            raise CliInputError(str(err)) from None
+            timing = drop_timing(episodes)
         except DropTimingError as err:
             raise CliInputError(f"{report}: {err}") from None
         tables.append(timing_table(timing, f"{report}: {timing.episodes} episodes"))
@@ -277,13 +252,10 @@ def cmd_grasp_trace(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import ArenaMapError, load_episodes
-    from trifinger_hrl.evaluation.paired import PairingError, comparison_table, paired_comparison
+    from trifinger_hrl.evaluation.arena_map import load_episodes
+    from trifinger_hrl.evaluation.paired import comparison_table, paired_comparison
 
-    try:
-        comparison = paired_comparison(load_episodes(args.base), load_episodes(args.new))
-    except (ArenaMapError, PairingError) as err:
-        raise CliInputError(str(err)) from None
+    comparison = paired_comparison(load_episodes(args.base), load_episodes(args.new))
     print(comparison_table(comparison, " + ".join(args.base), " + ".join(args.new)), end="")
     return 0
 
@@ -303,19 +275,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     command = "trifinger-hrl " + " ".join(sys.argv[1:])
-    try:
-        if args.report:  # the table from the records alone: nothing runs
-            report = build_report(out, command)
-            write_report(report, out)
-        else:
-            from trifinger_hrl.evaluation.sweep import run_sweep
+    if args.report:  # the table from the records alone: nothing runs
+        report = build_report(out, command)
+        write_report(report, out)
+    else:
+        from trifinger_hrl.evaluation.sweep import run_sweep
 
-            report = run_sweep(
-                _sweep_plan(args), out, command, work_dir=args.work, workers=args.workers,
-                address=args.address, commit=args.commit,
-            )  # fmt: skip
-    except SweepError as err:
-        raise CliInputError(str(err)) from None
+        report = run_sweep(
+            _sweep_plan(args), out, command, work_dir=args.work, workers=args.workers,
+            address=args.address, commit=args.commit,
+        )  # fmt: skip
     print((out / "sweep.md").read_text())
     print(f"recorded: {len(report.recorded)}  missing: {len(report.missing)}  "
           f"wall: {report.wall_s:.0f} s")  # fmt: skip
@@ -523,17 +492,13 @@ def cmd_regrasp_table(args: argparse.Namespace) -> int:
         SHIPPED_TABLE,
         RegraspGrid,
         RegraspTable,
-        RegraspTableError,
         check_lookup,
     )
 
     if args.check is not None or args.plot:
         if args.check is not None and args.check < 1:
             raise CliInputError(f"--check must be ≥ 1, got {args.check}")
-        try:
-            table = RegraspTable.load(Path(args.table) if args.table else SHIPPED_TABLE)
-        except RegraspTableError as err:
-            raise CliInputError(str(err)) from None
+        table = RegraspTable.load(Path(args.table) if args.table else SHIPPED_TABLE)
         if args.plot:
             from trifinger_hrl.evaluation.regrasp_plot import plot_regrasp_table
 
@@ -569,17 +534,13 @@ def _segment_margins(reports: list[str], out: Path) -> int:
     """``capacity --report``: each goal segment's static margin against its drops."""
     from trifinger_hrl.atomic import write_text_atomic
     from trifinger_hrl.evaluation.segment_margin import (
-        MarginReportError,
         margin_table,
         segment_margins,
     )
 
     tables = []
     for report in reports:
-        try:
-            margins = segment_margins(report)
-        except MarginReportError as err:
-            raise CliInputError(str(err)) from None
+        margins = segment_margins(report)
         tables.append(margin_table(margins, f"`{report}`: {len(margins)} goal segments"))
     out.mkdir(parents=True, exist_ok=True)
     path = out / "margins.md"
@@ -965,7 +926,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (*_USER_ERRORS, CliInputError) as err:
+    except TrifingerHrlError as err:  # bad input or a missing resource, in one line
         print(f"trifinger-hrl {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except ImportError as err:

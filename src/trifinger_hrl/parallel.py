@@ -31,6 +31,8 @@ from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
+from trifinger_hrl.errors import TrifingerHrlError
+
 PACKAGE_DIR = Path(__file__).resolve().parent  # what a cluster's workers receive
 #: every worker's environment: one thread each, as the cores are shared out per task
 THREAD_LIMITS = {
@@ -42,7 +44,7 @@ _TOKEN_MODE = "RAY_AUTH_MODE"
 _POLL_S = 0.5  # [s] longest wait for a task before the loop looks for signals again
 
 
-class ClusterError(RuntimeError):
+class ClusterError(TrifingerHrlError, RuntimeError):
     """The Ray cluster named by ``--address`` / ``$RAY_ADDRESS`` cannot be reached."""
 
 

@@ -26,11 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 
 OfficialTrajectory = list[tuple[int, list[float]]]
 
 
-class InvalidTrajectoryError(ValueError):
+class InvalidTrajectoryError(TrifingerHrlError, ValueError):
     """A goal trajectory that cannot be used; the message names the step and reason."""
 
 

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.report import EpisodeReport
 
 
-class ArenaMapError(ValueError):
+class ArenaMapError(TrifingerHrlError, ValueError):
     """A report that has no per-segment records, or is no report at all."""
 
 

@@ -19,12 +19,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.report import EpisodeReport
 
 WINDOW_S = 1.0
 
 
-class DropTimingError(ValueError):
+class DropTimingError(TrifingerHrlError, ValueError):
     """A report whose episodes do not record their drops' times."""
 
 

@@ -14,12 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.report import EpisodeReport
 
 TIE_STANDARD_ERRORS = 2.0
 
 
-class PairingError(ValueError):
+class PairingError(TrifingerHrlError, ValueError):
     """Two reports that cannot be paired episode by episode."""
 
 

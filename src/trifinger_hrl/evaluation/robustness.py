@@ -26,6 +26,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_trajectories
 from trifinger_hrl.evaluation.paired import standard_error
 from trifinger_hrl.evaluation.report import EpisodeReport
@@ -44,7 +45,7 @@ NOISE_MM = (0.0, 2.0, 4.0)  # σ per axis [mm]
 MAX_NOISE_MM = 50.0  # σ must stay below (as DynamicsRanges requires)
 
 
-class GridError(ValueError):
+class GridError(TrifingerHrlError, ValueError):
     """A robustness grid that cannot be run; the message names the flag."""
 
 

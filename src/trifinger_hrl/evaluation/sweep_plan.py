@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,7 @@ VARIANTS = {
 }
 
 
-class SweepError(ValueError):
+class SweepError(TrifingerHrlError, ValueError):
     """A sweep plan that cannot run, or an output folder that holds another sweep."""
 
 

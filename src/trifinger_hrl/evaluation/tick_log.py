@@ -28,6 +28,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import atomic_path
+from trifinger_hrl.errors import TrifingerHrlError
 
 LOG_FIELDS = (
     "t",
@@ -103,7 +104,7 @@ class TickLogger:
         return path
 
 
-class InvalidLogError(ValueError):
+class InvalidLogError(TrifingerHrlError, ValueError):
     """A file that is not a tick log of this package."""
 
 

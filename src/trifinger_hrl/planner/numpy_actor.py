@@ -27,6 +27,7 @@ from typing import ClassVar
 import numpy as np
 
 from trifinger_hrl.atomic import atomic_path
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.planner.contact_space import ACTION_DIM, LEARNED_ACTION_SCALE
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 
@@ -40,7 +41,7 @@ def _check(condition: bool, message: str) -> None:
         raise InvalidModelError(message)
 
 
-class InvalidModelError(ValueError):
+class InvalidModelError(TrifingerHrlError, ValueError):
     """A planner checkpoint that cannot be loaded or does not fit the planner's spaces."""
 
 

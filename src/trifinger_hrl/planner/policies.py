@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.planner.learned import ContactPlannerPolicy, learned_policy
 from trifinger_hrl.runtime.policy import HoldPolicy, Policy
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
@@ -15,7 +16,7 @@ from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 __all__ = ["HoldPolicy", "Policy", "UnknownPolicyError", "known_policies", "load_policy"]
 
 
-class UnknownPolicyError(ValueError):
+class UnknownPolicyError(TrifingerHrlError, ValueError):
     """``load_policy`` was given a name it does not know."""
 
 

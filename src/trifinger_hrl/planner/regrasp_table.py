@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.geometry import Contacts
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
@@ -51,7 +52,7 @@ SHIPPED_TABLE = Path(__file__).resolve().parent.parent / "models" / "regrasp_tab
 TABLE_HEIGHT_M = robot.CUBE_WIDTH_M / 2  # a cube resting on the table
 
 
-class RegraspTableError(ValueError):
+class RegraspTableError(TrifingerHrlError, ValueError):
     """A re-grasp table file that cannot be used."""
 
 

@@ -9,11 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.platform.factory import SIMULATORS
 from trifinger_hrl.platform.randomized import RANDOMIZATIONS
 
 
-class TrainingError(RuntimeError):
+class TrainingError(TrifingerHrlError, RuntimeError):
     """Training cannot start or resume with the given folder and options."""
 
 

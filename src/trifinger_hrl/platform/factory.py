@@ -10,6 +10,7 @@ import importlib
 from typing import Protocol, runtime_checkable
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.platform.randomized import DynamicsSample, RandomizedPlatform, apply_physics
 
 BACKENDS = ("pybullet", "mujoco", "real")
@@ -29,11 +30,11 @@ class Platform(Protocol):
     def get_current_timeindex(self) -> int: ...
 
 
-class UnknownBackendError(ValueError):
+class UnknownBackendError(TrifingerHrlError, ValueError):
     """A backend name that ``make_platform`` does not know (or an old one)."""
 
 
-class PlatformUnavailableError(RuntimeError):
+class PlatformUnavailableError(TrifingerHrlError, RuntimeError):
     """The requested platform cannot be created on this machine."""
 
 

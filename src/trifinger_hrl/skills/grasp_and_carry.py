@@ -44,6 +44,7 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
 from trifinger_hrl.control.quintic import check_durations, quintic_path
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
@@ -138,7 +139,7 @@ class SkillConfig:
         return config
 
 
-class SettingError(ValueError):
+class SettingError(TrifingerHrlError, ValueError):
     """A ``name=value`` setting that does not fit ``SkillConfig``."""
 
 
