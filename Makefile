@@ -22,7 +22,7 @@ demo: venv
 test: venv
 	$(BIN)/python -m pytest -q
 
-# The edit loop: the tests not marked slow (no simulator episodes, no fresh installs).
+# The edit loop: the tests not marked slow (no full episodes, no fresh installs).
 test-fast: venv
 	$(BIN)/python -m pytest -q -m "not slow"
 

@@ -37,6 +37,7 @@ def test_evaluate_policy_usage_and_missing_folder(tmp_path):
     assert_bad_input(proc, "does not exist")
 
 
+@pytest.mark.slow
 def test_demo_smoke(tmp_path):
     out = tmp_path / "demo"
     proc = cli("demo", "--steps", "1500", "--out", str(out))
@@ -47,6 +48,7 @@ def test_demo_smoke(tmp_path):
     assert (out / "episode.mp4").stat().st_size > 1_000
 
 
+@pytest.mark.slow
 def test_evaluate_smoke(tmp_path):
     out = tmp_path / "eval"
     proc = cli(
@@ -78,6 +80,7 @@ def test_evaluate_smoke(tmp_path):
     assert_bad_input(cli("compare", "--base", report_path, "--new", "none.json"), "cannot read")
 
 
+@pytest.mark.slow
 def test_evaluate_on_mujoco_skips_the_replay(tmp_path):
     out = tmp_path / "eval"
     proc = cli("evaluate", "--backend", "mujoco", "--n", "1", "--steps", "1500", "--out", str(out))
@@ -106,6 +109,7 @@ def test_evaluate_rejects_bad_input(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_replay_command(tmp_path):
     assert_bad_input(cli("replay", str(tmp_path / "none.p"), BAD), "outside the arena")
     assert_bad_input(cli("replay", str(tmp_path / "none.p"), "[[0, [0, 0, 0.05]]]"), "not found")
@@ -125,6 +129,7 @@ def test_replay_command(tmp_path):
     assert "replay rejected" in proc.stderr
 
 
+@pytest.mark.slow
 def test_bench_prints_both_timings():
     proc = cli("bench", "--ticks", "300")
     assert proc.returncode == 0, proc.stderr
@@ -134,6 +139,7 @@ def test_bench_prints_both_timings():
     assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")
 
 
+@pytest.mark.slow
 def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
     proc = cli("bench", "--backends", "--ticks", "300", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
@@ -151,6 +157,7 @@ def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
     assert ratio.startswith("batched loop of one / mujoco loop:") and ratio.endswith("x")
 
 
+@pytest.mark.slow
 def test_bench_batch_times_physics_platform_and_control():
     proc = cli("bench", "--batch", "3", "--ticks", "2000", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
@@ -165,6 +172,7 @@ def test_bench_batch_times_physics_platform_and_control():
     assert_bad_input(cli("bench", "--batch", "0"), "--batch")
 
 
+@pytest.mark.slow
 def test_rollout_prints_one_line_per_batch_and_the_totals():
     proc = cli("rollout", "--batch", "2", "--episodes", "3", "--steps", "300", "--no-progress")
     assert proc.returncode == 0, proc.stderr
@@ -202,6 +210,7 @@ def test_figures_are_written(tmp_path):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_capacity_writes_its_table(tmp_path):
     proc = cli("capacity", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
@@ -258,6 +267,7 @@ def test_run_rejects_bad_input(tmp_path):
     assert not log.exists()
 
 
+@pytest.mark.slow
 def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
     (tmp_path / "goal.json").write_text('{"goal": [[0, [0.0, 0.0, 0.06]]]}')
     proc = run(str(REPO / "run"), "--backend", "pybullet", "--steps", "1200", cwd=tmp_path)
@@ -275,6 +285,7 @@ def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
     assert_bad_input(cli("plot-log", str(tmp_path / "missing.npz")), "log not found")
 
 
+@pytest.mark.slow
 def test_ablation_smoke(tmp_path):
     out = tmp_path / "ablation"
     proc = cli(

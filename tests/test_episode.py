@@ -48,6 +48,7 @@ def test_public_interface_loop(trajectory):
     np.testing.assert_allclose(final, robot.JOINT_POS_DEFAULT_RAD, atol=0.02)
 
 
+@pytest.mark.slow
 def test_episode_score_is_official_and_replay_verifies_it(trajectory, tmp_path, monkeypatch):
     platform = trifinger_hrl.make_platform("pybullet")
     result = run_episode(

@@ -87,6 +87,7 @@ def test_the_tables_count_the_switches():
     assert "| 120–180 ° | 2 | 0.50 |" in further  # both goals are 0.1 m out or more
 
 
+@pytest.mark.slow
 def test_the_command_writes_its_tables_and_rejects_bad_input(tmp_path):
     out = tmp_path / "trace"
     proc = cli("grasp-trace", "--n", "2", "--steps", "1500", "--no-progress", "--out", str(out))

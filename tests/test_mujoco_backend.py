@@ -84,6 +84,7 @@ def test_the_backends_agree_on_the_camera_schedule():
     assert schedules[0] == schedules[1]
 
 
+@pytest.mark.slow
 def test_mujoco_episodes_are_deterministic(trajectory):
     results = [
         run_episode(
@@ -133,6 +134,7 @@ def test_mujoco_action_log_has_the_official_layout(tmp_path, trajectory):
         quiet.store_action_log(str(tmp_path / "none.p"))
 
 
+@pytest.mark.slow
 def test_calibration_holds_at_rest():
     """Gravity sag, PD response, rest height and table friction match PyBullet."""
     sag = {kind: calibration.gravity_sag_mrad(kind) for kind in BACKENDS}

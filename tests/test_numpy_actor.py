@@ -172,6 +172,7 @@ def test_bad_actor_file_through_load_policy(tmp_path):
         load_policy(f"sac:{path}")
 
 
+@pytest.mark.slow
 def test_export_actor_cli_round_trip(tmp_path):
     out = tmp_path / "actor.npz"
     proc = cli("export-actor", str(MODEL_DIR / SHIPPED_MODELS["sac-nodr"]), "--out", str(out))

@@ -18,6 +18,7 @@ from trifinger_hrl.task import Trajectory, paper_reward
 SHORT = PlannerEnvConfig(n_steps=1500)
 
 
+@pytest.mark.slow
 def test_check_env_passes():
     check_env(HighLevelEnv(SHORT))
 
@@ -50,6 +51,7 @@ def test_step_reports_named_terms_and_the_official_cost():
         env.step(np.zeros(ACTION_DIM))
 
 
+@pytest.mark.slow
 def test_steps_end_at_goal_switches():
     """The first goal lasts 30 s, the next ones 10 s: decisions fall on the switches."""
     env = HighLevelEnv(PlannerEnvConfig(n_steps=42_000, drop_penalty=0.0))
@@ -105,6 +107,7 @@ def test_planner_policy_rejects_non_finite_actions():
         policy.set_action(np.full(ACTION_DIM, np.nan))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, kind", [("sac", "pybullet"), ("sac-mujoco", "mujoco")])
 def test_shipped_sac_policy_acts_in_an_episode(trajectory, name, kind):
     policy = load_policy(name)

@@ -149,6 +149,7 @@ def test_tiny_grid_writes_its_three_files(tiny_run):
     assert not list(out.glob("cells/*/action_log_*"))
 
 
+@pytest.mark.slow
 def test_a_rerun_resumes_and_a_fresh_run_is_identical(tiny_run, tmp_path):
     out, report = tiny_run
     before = json.loads((out / "robustness.json").read_text())["cells"]

@@ -258,6 +258,7 @@ class SlowAtTicks:
         return self._policy.act(t, robot_observation, camera_observation)
 
 
+@pytest.mark.slow
 def test_faults_in_an_episode_cause_holds_not_exceptions():
     lost = range(2500, 4500)  # 2 s without tracking, while the cube is carried
     platform = FaultyPlatform(nan_steps=[800, 801, 5000], lost_tracking_steps=lost)

@@ -118,6 +118,7 @@ def test_skill_config_rejects_unknown_mode():
         SkillConfig(carry_mode="telekinesis")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy_name", ["heuristic-position", "heuristic-force"])
 def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
     policy = trifinger_hrl.load_policy(policy_name)

@@ -115,6 +115,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
     assert checkpoint_steps(out) >= 1 and "Traceback" not in stderr
 
 
+@pytest.mark.slow
 def test_train_on_mujoco_saves_a_loadable_model(tmp_path, trajectory):
     out = tmp_path / "run"
     proc = train(out, "--steps", "3", "--backend", "mujoco")
