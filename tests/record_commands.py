@@ -1,6 +1,6 @@
 """Record the commands of short episodes, to check that a refactor changed nothing.
 
-    python tests/record_commands.py record OUT.npz [--steps 6000] [--seed 3]
+    python tests/record_commands.py record OUT.npz [--steps 6000] [--seed 3] [--inputs-only]
     python tests/record_commands.py compare BEFORE.npz AFTER.npz
     python tests/record_commands.py replay BEFORE.npz [--tolerance 1e-6]
 
@@ -27,7 +27,7 @@ POLICIES = ("heuristic", "sac")
 BACKENDS = ("pybullet", "mujoco")
 
 
-def record(path: str, steps: int, seed: int) -> None:
+def record(path: str, steps: int, seed: int, inputs_only: bool = False) -> None:
     import trifinger_hrl
     from trifinger_hrl.evaluation.tick_log import TickLogger
     from trifinger_hrl.platform.safety import SIMULATION_SAFETY
@@ -58,7 +58,11 @@ def record(path: str, steps: int, seed: int) -> None:
                 [(time_s, phase) for time_s, phase in policy.phase_changes], dtype=object
             ).astype(str)
             print(f"{backend:8s} {name:10s} score {result.score:.4f}", flush=True)
-    np.savez(path, **arrays)
+    if inputs_only:  # what ``replay`` reads, compressed: a recording small enough to commit
+        kept = {k: v for k, v in arrays.items() if "_act_" in k or k.endswith("_phases")}
+        np.savez_compressed(path, **kept)
+    else:
+        np.savez(path, **arrays)
     print(f"written: {path}")
 
 
@@ -208,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     rec.add_argument("out")
     rec.add_argument("--steps", type=int, default=6000)
     rec.add_argument("--seed", type=int, default=3)
+    rec.add_argument("--inputs-only", action="store_true", help="only what replay reads")
     cmp_ = sub.add_parser("compare")
     cmp_.add_argument("before")
     cmp_.add_argument("after")
@@ -217,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--tolerance", type=float, default=1e-6)
     args = parser.parse_args(argv)
     if args.command == "record":
-        record(args.out, args.steps, args.seed)
+        record(args.out, args.steps, args.seed, args.inputs_only)
         return 0
     if args.command == "replay":
         return 0 if replay(args.recording, args.seed, args.tolerance) else 1
