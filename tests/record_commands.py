@@ -142,7 +142,8 @@ def replay(path: str, seed: int, tolerance: float) -> bool:
     import trifinger_hrl
     from trifinger_hrl.task import sample_trajectory
 
-    recording = np.load(path)
+    with np.load(path) as archive:  # each read of an npz member decompresses it again
+        recording = dict(archive)
     same = True
     for backend in BACKENDS:
         for name in POLICIES:

@@ -12,14 +12,11 @@ them on purpose records the file again and says why in the changelog.
 
 from pathlib import Path
 
-import pytest
-
 import record_commands
 
 RECORDING = Path(__file__).resolve().parent / "data" / "commands_seed3.npz"
 
 
-@pytest.mark.slow
 def test_the_policies_answer_the_recording_as_recorded(capsys):
     assert record_commands.replay(str(RECORDING), seed=3, tolerance=1e-6)
     lines = capsys.readouterr().out.splitlines()
