@@ -110,7 +110,7 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
                 state["episodes"] += 1
                 log.episode(state, summary)
             eval_scores = [e.score for s in segments for e in s.eval_episodes]
-            _record_evaluation(state, eval_scores, snapshot, log)
+            log.evaluation(state, eval_scores, snapshot.episodes, snapshot.steps, snapshot.save)
             state["rounds"] += 1
             model.logger.record("rollout/official_score", float(np.mean(train_scores)))
             model.logger.dump(state["steps"])
@@ -122,19 +122,13 @@ def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Pa
             snapshot = _snapshot(model, state)
             eval_scores = _evaluate(options, snapshot, group)
             state["wall_s"] = wall0 + time.perf_counter() - started
-            _record_evaluation(state, eval_scores, snapshot, log)
+            log.evaluation(state, eval_scores, snapshot.episodes, snapshot.steps, snapshot.save)
             checkpoint.save(model, state)
 
 
 def _needs_evaluation(state: dict, options: TrainOptions) -> bool:
     """Whether the model as it is now has not been evaluated yet."""
     return bool(options.eval_seed_list()) and state.get("evaluated_at") != state["episodes"]
-
-
-def _record_evaluation(state: dict, scores: list[float], snapshot: _Snapshot, log) -> None:
-    """The evaluation of ``snapshot``'s model in the run's log (``TrainingLog``: its row,
-    and ``best_model`` if it is the best so far)."""
-    log.evaluation(state, scores, snapshot.episodes, snapshot.steps, snapshot.save)
 
 
 @dataclass(frozen=True)

@@ -78,12 +78,16 @@ class FrameNoise:
         self._seen_timestamp = np.full(len(self._rngs), np.nan)  # NaN: no frame seen yet
         self.active = any(rng is not None for rng in self._rngs)
 
-    def observe(self, position_m: np.ndarray, timestamp: np.ndarray) -> np.ndarray:
-        """The (N, 3) positions [m] with each episode's offset, drawing a new offset for
-        the episodes whose frame ``timestamp`` (N,) changed since the last call."""
+    def offsets(self, timestamp: np.ndarray) -> np.ndarray:
+        """The (N, 3) offsets [m] of the frames stamped ``timestamp`` (N,), drawing a new
+        one for the episodes whose frame changed since the last call."""
         for i in np.flatnonzero(timestamp != self._seen_timestamp):
             rng = self._rngs[i]
             if rng is not None:
                 self.offset_m[i] = rng.normal(0.0, self._std_m[i], 3)
         self._seen_timestamp = np.array(timestamp, dtype=float)
-        return position_m + self.offset_m
+        return self.offset_m
+
+    def observe(self, position_m: np.ndarray, timestamp: np.ndarray) -> np.ndarray:
+        """The (N, 3) positions [m] of the frames stamped ``timestamp``, with their offsets."""
+        return position_m + self.offsets(timestamp)

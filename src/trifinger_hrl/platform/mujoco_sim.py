@@ -128,8 +128,8 @@ class MujocoTriFingerPlatform:
         gains = (None, None) if default_gains else (desired.kp[None], desired.kd[None])
         t = self._batch.step(desired.torque[None], desired.position[None], *gains)
         self._desired_action = desired
-        self._applied_torque = np.array(self._batch.robot_observation(t).torque_Nm[0])
         self._observation_t = self._robot_observation(t)
+        self._applied_torque = self._observation_t.torque  # as SimFinger's observation holds it
         if self._keep_action_log:
             pose = self.get_camera_observation(t).object_pose
             self._log_entries.append((t, desired, self._observation_t, pose))

@@ -202,11 +202,9 @@ class RandomizedPlatform:
 
     def get_camera_observation(self, t: int) -> NoisyCameraObservation:
         true = self._platform.get_camera_observation(t)
-        timestamp = np.array([true.cameras[0].timestamp], dtype=float)
-        position = np.asarray(true.object_pose.position, dtype=float)
-        self._noise.observe(position[None], timestamp)
+        offset_m = self._noise.offsets(np.array([true.cameras[0].timestamp], dtype=float))[0]
         poses = [
-            _Pose(np.asarray(pose.position, dtype=float) + self._noise.offset_m[0],
+            _Pose(np.asarray(pose.position, dtype=float) + offset_m,
                   np.asarray(pose.orientation), pose.confidence)
             for pose in (true.object_pose, true.filtered_object_pose)
         ]  # fmt: skip
