@@ -30,8 +30,8 @@ eval: venv
 	$(BIN)/trifinger-hrl evaluate --n 10 --seed 0 --out eval
 
 bench: venv
-	$(BIN)/trifinger-hrl bench
-	$(BIN)/trifinger-hrl bench --backends
+	$(BIN)/trifinger-hrl bench tick
+	$(BIN)/trifinger-hrl bench backends
 
 # MuJoCo against PyBullet on the same commands (table and plot in calibration/).
 calibrate: venv
@@ -39,7 +39,7 @@ calibrate: venv
 
 # The re-grasp table shipped in the package (docs/robustness.md; about 13 min on 2 cores).
 regrasp-table: venv
-	$(BIN)/trifinger-hrl regrasp-table --workers 2 --out src/trifinger_hrl/models/regrasp_table.npz
+	$(BIN)/trifinger-hrl regrasp-table build --workers 2 --out src/trifinger_hrl/models/regrasp_table.npz
 
 # The two shipped planners (run side by side, one core each; see README "Results").
 train: venv
@@ -51,7 +51,7 @@ train: venv
 # the shipped sac-mujoco came from 32 one-at-a-time episodes, docs/mujoco.md).
 train-mujoco: venv
 	$(BIN)/trifinger-hrl train --out runs/tp_cp_dr_mujoco --backend mujoco --dr --seed 1 \
-		--envs 100 --episodes 1000 --gradient-steps 2 \
+		--episodes-per-round 100 --episodes 1000 --gradient-steps 2 \
 		--eval-seeds 1000,1001,1002,1003,1004,1005,1006,1007
 
 ablation: venv

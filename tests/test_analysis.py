@@ -3,7 +3,7 @@ import pytest
 
 from trifinger_hrl.evaluation.analysis import cost_breakdown
 from trifinger_hrl.official import mct
-from trifinger_hrl.runtime.episode import EpisodeTrace
+from trifinger_hrl.runtime.results import EpisodeTrace
 from trifinger_hrl.task import parse_trajectory
 
 

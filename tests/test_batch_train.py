@@ -197,7 +197,7 @@ def _buffer_size(out: Path) -> int:
 @pytest.mark.slow
 def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory):
     out = tmp_path / "run"
-    proc = _train(out, "--envs", "3", "--episodes", "30", wait=False)
+    proc = _train(out, "--episodes-per-round", "3", "--episodes", "30", wait=False)
     deadline = time.monotonic() + 300
     while _state(out)["rounds"] < 1:
         assert proc.poll() is None, proc.communicate()[1]
@@ -219,7 +219,8 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     assert _buffer_size(out) == killed["steps"]  # each round whole, nothing of it lost
 
     command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), "--resume"]
-    # one more round of the run's 3 episodes (--envs kept); --workers changes, --gamma not
+    # one more round of the run's 3 episodes (--episodes-per-round kept);
+    # --workers changes, --gamma not
     stop = str(3 * killed["rounds"] + 3)
     resumed = subprocess.run(
         [*command, "--episodes", stop, "--gamma", "0.5", "--workers", "1"],
@@ -265,7 +266,9 @@ def test_the_final_model_is_evaluated_and_a_resumed_run_is_an_unbroken_one(tmp_p
     for out, stops in legs.items():
         for i, stop in enumerate(stops):
             resume = ["--resume"] if i else []
-            proc = _train(out, "--envs", "2", "--episodes", stop, "--workers", "1", *resume)
+            proc = _train(
+                out, "--episodes-per-round", "2", "--episodes", stop, "--workers", "1", *resume
+            )
             assert proc.returncode == 0, proc.stderr
     logged = {}
     for out in legs:

@@ -7,6 +7,9 @@ import sys
 import pytest
 
 from cli_helpers import REPO, assert_bad_input, cli, run
+from trifinger_hrl.cli import EXIT_BAD_INPUT, build_parser, main
+from trifinger_hrl.cli_reference import _subcommands
+from trifinger_hrl.extras import EXTRA_OF_MODULE
 from trifinger_hrl.planner.policies import resolve_policy_name
 
 BAD = "[[0, [0, 0, 0.05]], [10, [0.5, 0, 0.05]]]"
@@ -131,17 +134,17 @@ def test_replay_command(tmp_path):
 
 @pytest.mark.slow
 def test_bench_prints_both_timings():
-    proc = cli("bench", "--ticks", "300")
+    proc = cli("bench", "tick", "--ticks", "300")
     assert proc.returncode == 0, proc.stderr
     assert "control tick" in proc.stdout and "simulator step" in proc.stdout
     ratio = float(proc.stdout.strip().splitlines()[-1].split()[-1])
     assert ratio > 0
-    assert_bad_input(cli("bench", "--ticks", "5"), "--ticks")
+    assert_bad_input(cli("bench", "tick", "--ticks", "5"), "--ticks")
 
 
 @pytest.mark.slow
 def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
-    proc = cli("bench", "--backends", "--ticks", "300", "--policy", "heuristic")
+    proc = cli("bench", "backends", "--ticks", "300", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
     rows = {line.split()[0]: line.split() for line in proc.stdout.splitlines() if line}
     for backend in ("pybullet", "mujoco"):
@@ -159,7 +162,7 @@ def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
 
 @pytest.mark.slow
 def test_bench_batch_times_physics_platform_and_control():
-    proc = cli("bench", "--batch", "3", "--ticks", "2000", "--policy", "heuristic")
+    proc = cli("bench", "batch", "--batch", "3", "--ticks", "2000", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
     rows = {line[:28].strip(): line[28:].split() for line in proc.stdout.splitlines()[2:]}
     assert set(rows) == {"mj_step alone", "platform (mj_step and I/O)", "control", "loop"}
@@ -169,7 +172,7 @@ def test_bench_batch_times_physics_platform_and_control():
     )
     assert float(rows["loop"][0]) == pytest.approx(platform_us + control_us, abs=0.11)
     assert 0 < float(rows["mj_step alone"][0]) < platform_us
-    assert_bad_input(cli("bench", "--batch", "0"), "--batch")
+    assert_bad_input(cli("bench", "batch", "--batch", "0"), "--batch")
 
 
 @pytest.mark.slow
@@ -212,23 +215,110 @@ def test_figures_are_written(tmp_path):
 
 @pytest.mark.slow
 def test_capacity_writes_its_table(tmp_path):
-    proc = cli("capacity", "--out", str(tmp_path))
+    proc = cli("capacity", "map", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     table = (tmp_path / "capacity.md").read_text()
     assert table.count("| face centres |") == 9 and "best of" not in table
     rows = json.loads((tmp_path / "capacity.json").read_text())
     assert len(rows) == 9 and all(len(row["masses_g"]) == 25 for row in rows)
     assert (tmp_path / "capacity.png").stat().st_size > 20_000
-    assert_bad_input(cli("capacity", "--search", "-1"), "--search must be ≥ 0")
+    assert_bad_input(cli("capacity", "map", "--search", "-1"), "--search must be ≥ 0")
     report = tmp_path / "report.json"
     segment = {"goal_index": 0, "goal_world_m": [0.0, 0.0, 0.065], "drops": 1}
     report.write_text(
         json.dumps({"dynamics": "nominal", "episodes": [{"seed": 0, "segments": [segment]}]})
     )
-    proc = cli("capacity", "--report", str(report), "--out", str(tmp_path / "m"))
+    proc = cli("capacity", "margins", str(report), "--out", str(tmp_path / "m"))
     assert proc.returncode == 0, proc.stderr
     assert "| ≥ 2 | 1 | 1 | 1.00 |" in (tmp_path / "m" / "margins.md").read_text()
-    assert_bad_input(cli("capacity", "--report", str(tmp_path / "none.json")), "not an evaluation")
+    assert_bad_input(cli("capacity", "margins", str(tmp_path / "none.json")), "not an evaluation")
+
+
+#: every command, a mode command once per mode (``["bench", "tick"]``), and its flags
+LEAVES = {
+    tuple(name.split()): {flag for action in sub._actions for flag in action.option_strings}
+    for name, _, sub in _subcommands(build_parser())
+}
+
+
+@pytest.mark.parametrize("command", LEAVES, ids=" ".join)
+def test_every_command_has_its_help(capsys, command):
+    with pytest.raises(SystemExit) as done:
+        main([*command, "--help"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: trifinger-hrl {' '.join(command)} ")
+
+
+def test_building_the_parser_imports_no_extra():
+    """The robot's core install has none of them: the parser must not need one."""
+    code = (
+        "import sys; from trifinger_hrl.cli import build_parser; build_parser(); "
+        f"print(sorted(m for m in {tuple(EXTRA_OF_MODULE)!r} if m in sys.modules))"
+    )
+    done = run(sys.executable, "-c", code)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", done.stderr
+
+
+def _bad_line(capsys, *argv) -> str:
+    """The one stderr line of ``main(argv)``, which must fail on its input."""
+    assert main(list(argv)) == EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+WITH_WORKERS = [command for command, flags in LEAVES.items() if "--workers" in flags]
+
+
+def test_the_parallel_commands_share_the_workers_flag():
+    assert {" ".join(c) for c in WITH_WORKERS} == {
+        "evaluate", "robustness", "ablation", "sweep", "train", "bench engine",
+        "regrasp-table build",
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("command", WITH_WORKERS, ids=" ".join)
+def test_workers_is_at_least_one_in_every_command(capsys, command):
+    line = _bad_line(capsys, *command, "--workers", "0")
+    assert line == f"trifinger-hrl {' '.join(command)}: error: --workers must be at least 1, got 0"
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["train", "--decisions", "0"], "--decisions must be ≥ 1, got 0"),
+        (["train", "--processes", "0"], "--processes must be ≥ 1, got 0"),
+        (["train", "--processes", "2", "--backend", "mujoco"], "use --episodes-per-round"),
+        (["train", "--episodes-per-round", "2"], "not for --backend pybullet: use --processes"),
+        (["sweep", "--episodes-per-round", "0"], "--episodes-per-round must be ≥ 1"),
+        (["regrasp-table", "check", "--poses", "0"], "--poses must be ≥ 1"),
+        (["bench", "tick", "--ticks", "5"], "--ticks must be at least 100"),
+    ],
+)
+def test_the_renamed_flags_and_the_modes_check_their_input(capsys, tmp_path, argv, needle):
+    if argv[0] in ("train", "sweep"):
+        argv = [*argv, "--out", str(tmp_path / "x")]
+    assert needle in _bad_line(capsys, *argv)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["train", "--steps", "5"],
+        ["train", "--envs", "2"],
+        ["train", "--processes", "2", "--episodes-per-round", "2"],
+        ["bench", "--backends"],
+        ["capacity", "--report", "report.json"],
+        ["regrasp-table", "--check", "2"],
+    ],
+    ids=" ".join,
+)
+def test_the_old_flags_and_modes_are_gone(capsys, argv):
+    with pytest.raises(SystemExit) as done:
+        main(argv)
+    assert done.value.code == EXIT_BAD_INPUT
+    assert "error:" in capsys.readouterr().err
 
 
 def test_help_lists_commands():

@@ -8,6 +8,7 @@ from trifinger_hrl.cli_reference import (
     BEGIN,
     END,
     StaleReferenceError,
+    _subcommands,
     reference_markdown,
     updated_page,
 )
@@ -22,12 +23,19 @@ def test_the_commands_page_holds_the_current_reference():
     )
 
 
+def test_the_page_stays_short():
+    assert len(PAGE.read_bytes()) <= 15_000
+
+
 def test_the_reference_lists_every_command_with_its_help_and_flags():
     reference = reference_markdown()
     parser = build_parser()
     (subcommands,) = [a for a in parser._actions if hasattr(a, "choices") and a.choices]
-    for name, sub in subcommands.choices.items():
-        assert f"\ntrifinger-hrl {name}" in reference, name
+    leaves = _subcommands(parser)
+    assert {name.split()[0] for name, _, _ in leaves} == set(subcommands.choices)
+    assert {"bench tick", "capacity margins", "regrasp-table build"} <= {n for n, _, _ in leaves}
+    for name, help_text, sub in leaves:
+        assert f"# {help_text}\ntrifinger-hrl {name} " in reference, name
         for action in sub._actions:
             for flag in action.option_strings:
                 if flag.startswith("--") and flag != "--help":

@@ -118,9 +118,8 @@ def test_saturation_and_clipping_are_counted_per_finger(trajectory):
         trajectory,
         platform,
         200,
-        on_tick=lambda tick: applied.append(tick.robot_observation.torque),
+        on_tick=lambda tick: applied.append(tick.robots.torque_Nm[0]),
         safety_config=SIMULATION_SAFETY,
-        score=False,
     )
     # 200 ticks, 199 commands: the first tick applies the loop's initial hold
     assert result.clipped_fraction_per_finger == pytest.approx((0.0, 199 / 200, 0.0))

@@ -4,8 +4,8 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "trifinger_hrl"
-#: cli → evaluation → planner → skills → control → runtime / platform → top-level modules
-RANK = {"cli": 6, "evaluation": 5, "planner": 4, "skills": 3, "control": 2}
+#: cli → commands → evaluation → planner → skills → control → runtime / platform → top-level
+RANK = {"cli": 7, "commands": 6, "evaluation": 5, "planner": 4, "skills": 3, "control": 2}
 RANK |= {"runtime": 1, "platform": 1}
 
 

@@ -41,9 +41,9 @@ def test_step_reports_named_terms_and_the_official_cost():
     assert set(terms) == {"tracking", "drop"}
     assert reward == pytest.approx(sum(terms.values()))
     assert terms["drop"] == -2.0 * info["drops"]
-    loop = env._loop
+    trace = env._loop.results()[0].trace
     assert terms["tracking"] == pytest.approx(
-        paper_reward(loop.goal_world_m[:3000], loop.cube_pos_world_m[:3000])
+        paper_reward(trace.goal_world_m[:3000], trace.cube_pos_world_m[:3000])
     )
     assert 0.0 < terms["tracking"] <= 3.0
     assert info["official_cost"] == pytest.approx(-info["episode_score"])

@@ -119,11 +119,13 @@ def test_a_table_file_that_cannot_be_used_is_refused_clearly(tmp_path):
 def test_the_check_and_plot_commands(capsys, tmp_path):
     from trifinger_hrl.cli import main
 
-    assert main(["regrasp-table", "--check", "2", "--seed", "3"]) == 0
+    assert main(["regrasp-table", "check", "--poses", "2", "--seed", "3"]) == 0
     printed = capsys.readouterr().out
     assert printed.startswith("2 random poses") and "look-up" in printed
-    assert main(["regrasp-table", "--check", "0"]) == 2
-    assert main(["regrasp-table", "--plot", str(tmp_path / "table.png")]) == 0
+    assert main(["regrasp-table", "check", "--poses", "0"]) == 2
+    assert main(["regrasp-table", "plot", "--out", str(tmp_path / "table.png")]) == 0
     assert (tmp_path / "table.png").read_bytes().startswith(b"\x89PNG")
-    assert main(["regrasp-table", "--check", "2", "--table", str(tmp_path / "none.npz")]) == 2
+    assert (
+        main(["regrasp-table", "check", "--poses", "2", "--table", str(tmp_path / "none.npz")]) == 2
+    )
     assert "no re-grasp table" in capsys.readouterr().err

@@ -22,7 +22,7 @@ from trifinger_hrl.evaluation.robustness import (
     run_robustness,
 )
 from trifinger_hrl.platform.command import JointCommand, to_platform_action
-from trifinger_hrl.runtime.episode import EpisodeTrace
+from trifinger_hrl.runtime.results import EpisodeTrace
 from trifinger_hrl.task import parse_trajectory
 
 # Two cells, one trajectory, 1500 steps on MuJoCo: a few seconds.

@@ -388,8 +388,8 @@ def test_after_a_tracking_hold_the_carry_resumes_where_it_stopped():
     targets = {}
 
     def record(tick):
-        if tick.command is not None and tick.command.position is not None:
-            targets[tick.t] = tick.command.position
+        if tick.commands is not None:
+            targets[tick.t] = tick.commands.position_rad[0]
 
     policy = trifinger_hrl.load_policy("heuristic")
     result = run_episode(

@@ -66,7 +66,7 @@ def buffer_size(out: Path) -> int:
 @pytest.mark.slow
 def test_train_kill_resume_and_load(tmp_path, trajectory):
     out = tmp_path / "run"
-    proc = train(out, "--steps", "50", wait=False)
+    proc = train(out, "--decisions", "50", wait=False)
     wait_for_steps(out, 2, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
@@ -76,7 +76,10 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
     # the run's own options apply on resume; a different --gamma here is ignored
     command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), "--resume"]
     resumed = subprocess.run(
-        [*command, "--steps", "5", "--gamma", "0.5"], capture_output=True, text=True, timeout=600
+        [*command, "--decisions", "5", "--gamma", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert resumed.returncode == 0, resumed.stderr
     state = json.loads((out / "checkpoint" / "state.json").read_text())
@@ -106,7 +109,7 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
 @pytest.mark.slow
 def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
     out = tmp_path / "run"
-    proc = train(out, "--steps", "50", wait=False)
+    proc = train(out, "--decisions", "50", wait=False)
     wait_for_steps(out, 1, proc)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
@@ -118,7 +121,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
 @pytest.mark.slow
 def test_train_on_mujoco_saves_a_loadable_model(tmp_path, trajectory):
     out = tmp_path / "run"
-    proc = train(out, "--steps", "3", "--backend", "mujoco")
+    proc = train(out, "--decisions", "3", "--backend", "mujoco")
     assert proc.returncode == 0, proc.stderr
     assert json.loads((out / "options.json").read_text())["backend"] == "mujoco"
     policy = load_policy(f"sac:{out / 'best_model.zip'}")

@@ -1,10 +1,10 @@
 """The command reference of ``docs/commands.md``, generated from the CLI's own parser.
 
 ``python -m trifinger_hrl.cli_reference docs/commands.md`` rewrites the part of that page
-between the two markers below with every command's usage and one-line help, in the
-parser's order; ``tests/test_cli_reference.py`` fails when the page is stale. The help
-is formatted 100 columns wide whatever the terminal, so the page does not depend on who
-generated it.
+between the two markers below with every command's usage and one-line help (of each mode,
+for a command with modes), in the parser's order; ``tests/test_cli_reference.py`` fails
+when the page is stale. The help is formatted 100 columns wide whatever the terminal, so
+the page does not depend on who generated it.
 """
 
 from __future__ import annotations
@@ -25,11 +25,20 @@ class StaleReferenceError(TrifingerHrlError, ValueError):
     """A page without both markers, in order."""
 
 
-def _subcommands(parser: argparse.ArgumentParser) -> list[tuple[str, str, argparse.ArgumentParser]]:
-    """``(name, help, parser)`` of every subcommand, in the order they were added."""
-    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    helps = {choice.dest: choice.help for choice in action._choices_actions}
-    return [(name, helps.get(name) or "", sub) for name, sub in action.choices.items()]
+def _subcommands(
+    parser: argparse.ArgumentParser, prefix: str = ""
+) -> list[tuple[str, str, argparse.ArgumentParser]]:
+    """``(name, help, parser)`` of every command, in the order they were added; a command
+    with modes (``bench tick``) gives one entry per mode instead."""
+    actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not actions:
+        return []
+    helps = {choice.dest: choice.help for choice in actions[0]._choices_actions}
+    found = []
+    for name, sub in actions[0].choices.items():
+        modes = _subcommands(sub, f"{prefix}{name} ")
+        found += modes or [(prefix + name, helps.get(name) or "", sub)]
+    return found
 
 
 def reference_markdown(parser: argparse.ArgumentParser | None = None) -> str:

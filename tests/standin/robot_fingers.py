@@ -68,6 +68,7 @@ class _RobotObservation:
         self.position = np.array([0.0, 0.9, -1.7] * 3)
         self.velocity = np.zeros(9)
         self.torque = np.zeros(9)
+        self.tip_force = np.zeros(3)
 
 
 def _parse_late(text):

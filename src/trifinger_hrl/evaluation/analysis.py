@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.runtime.episode import EpisodeTrace
+from trifinger_hrl.runtime.results import EpisodeTrace
 from trifinger_hrl.task import Trajectory
 
 XY_RANGE_M = 2 * robot.ARENA_RADIUS_M

@@ -1,8 +1,9 @@
 """Control cost per 1 kHz tick beside the simulator's own step, measured in one run.
 
-Every tick is timed twice with ``perf_counter``: the platform step
-(``append_desired_action`` plus reading the observations) and the control tick
-(the safety layer around ``policy.act``, plus ``to_platform_action``). Both run
+Every tick is timed twice with ``perf_counter``: the platform step (the official
+platform's ``append_desired_action`` and observation calls) and the control tick (the
+rest of the loop's tick: the observations as arrays, the safety layer around the
+policy, the command as the platform's ``Action``). Both run
 in the same process at the same time, so machine noise affects them alike and
 their ratio is meaningful. ``bench_backends`` times PyBullet and MuJoCo the same
 way, their loops taking turns, beside MuJoCo's batched loop with one episode
@@ -25,11 +26,12 @@ from tqdm import tqdm
 from trifinger_hrl.planner.policies import HoldPolicy, load_policy
 from trifinger_hrl.platform.factory import SIMULATORS, make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.runtime.episode import EpisodeLoop, TickTimer
+from trifinger_hrl.runtime.batch import BatchLoop, Tick, TickTimer, run_batch
+from trifinger_hrl.runtime.episode import episode_loop
 from trifinger_hrl.task import Trajectory
 
 TURN_TICKS = 1000  # loops timed side by side take turns this often
-BATCH_OF_ONE = "mujoco-batch-1"  # bench --backends' row for the batched loop with N = 1
+BATCH_OF_ONE = "mujoco-batch-1"  # bench backends' row for the batched loop with N = 1
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,7 @@ class BackendThroughput:
 
 
 class _TimedLoop:
-    """An episode loop (``EpisodeLoop``, or ``BatchLoop`` with one episode) with its
+    """An episode loop (a ``FrontendBatch``'s, or MuJoCo's batched platform of one) with its
     ``TickTimer``, advanced in chunks so that loops can take turns; ``wall_s`` is the
     time spent in its turns, every part of its ticks included."""
 
@@ -127,16 +129,15 @@ class _TimedLoop:
 def _episode_loop(
     kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
 ) -> _TimedLoop:
-    """One platform's ``EpisodeLoop``; without a policy the platform holds still."""
+    """One official-interface platform's loop; without a policy the platform holds still."""
     policy = HoldPolicy() if policy_name is None else load_policy(policy_name)
     timer = TickTimer(ticks)
-    loop = EpisodeLoop(
+    loop = episode_loop(
         policy,
         trajectory,
         make_platform(kind),
         ticks + 1,  # the last step of an episode sends no command: time one more
         safety_config=SIMULATION_SAFETY,
-        score=False,
         timer=timer,
     )
     return _TimedLoop(loop, timer)
@@ -147,7 +148,6 @@ def _batch_of_one(policy_name: str, trajectory: Trajectory, ticks: int) -> _Time
     of N = 1), as ``rollout --batch 1`` runs it."""
     from trifinger_hrl.control.finger_chain import ClosedFormKinematics
     from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-    from trifinger_hrl.runtime.batch import BatchLoop
 
     timer = TickTimer(ticks)
     loop = BatchLoop(
@@ -209,7 +209,7 @@ def _throughput(
 def backends_table(results: list[BackendThroughput], policy_name: str) -> str:
     by_name = {r.backend: r for r in results}
     rows = [
-        f"bench --backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
+        f"bench backends: policy '{policy_name}', {results[0].ticks} ticks per backend "
         f"(means; the backends take turns every {TURN_TICKS} ticks; loop: whole ticks)",
         f"{'':16s}{'platform [us]':>15s}{'control [us]':>14s}{'loop [steps/s]':>16s}"
         f"{'bare platform [steps/s]':>25s}",
@@ -248,7 +248,7 @@ class BatchThroughput:
     def table(self) -> str:
         loop_us = self.platform_us + self.control_us
         rows = [
-            f"bench --batch {self.episodes}: policy '{self.policy}', {self.ticks} ticks "
+            f"bench batch --batch {self.episodes}: policy '{self.policy}', {self.ticks} ticks "
             f"(means per env-step; mj_step alone timed every {TURN_TICKS} ticks in the same run)",
             f"{'':28s}{'[us/env-step]':>15s}{'[env-steps/s]':>15s}",
             f"{'mj_step alone':28s}{self.mj_step_us:15.1f}{1e6 / self.mj_step_us:15.0f}",
@@ -267,7 +267,6 @@ def bench_batch(
 
     from trifinger_hrl.control.finger_chain import ClosedFormKinematics
     from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-    from trifinger_hrl.runtime.batch import run_batch
     from trifinger_hrl.task import sample_trajectory
 
     platform = BatchedMujocoPlatform([None] * episodes)
@@ -275,8 +274,8 @@ def bench_batch(
     timer = TickTimer(ticks)
     bare_s: list[float] = []
 
-    def time_bare_physics(k: int) -> None:
-        if k % TURN_TICKS != TURN_TICKS - 1:
+    def time_bare_physics(tick: Tick) -> None:
+        if tick.t % TURN_TICKS != TURN_TICKS - 1:
             return
         copies = [(m, copy.copy(d)) for m, d in zip(platform.models, platform.datas, strict=True)]
         start = time.perf_counter()
@@ -293,7 +292,7 @@ def bench_batch(
         progress=progress,
         safety_config=SIMULATION_SAFETY,
         timer=timer,
-        after_tick=time_bare_physics,
+        on_tick=time_bare_physics,
     )
     return BatchThroughput(
         policy=policy_name,

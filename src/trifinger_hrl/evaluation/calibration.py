@@ -136,11 +136,11 @@ def heuristic_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
     from trifinger_hrl.control.kinematics import TriFingerKinematics
     from trifinger_hrl.planner.policies import load_policy
     from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-    from trifinger_hrl.runtime.episode import EpisodeLoop
+    from trifinger_hrl.runtime.episode import episode_loop
     from trifinger_hrl.task import sample_trajectory
 
     platform = make_platform(kind)
-    loop = EpisodeLoop(
+    loop = episode_loop(
         load_policy("heuristic"),
         sample_trajectory(0),
         platform,
@@ -154,7 +154,7 @@ def heuristic_carry(kind: str, ticks: int = 40_000) -> CarryFigures:
     tips_cube = Rotation.from_quat(orientation).inv().apply(tips_world - position)
     gap_mm = (np.abs(tips_cube).max(axis=1) - robot.CUBE_WIDTH_M / 2).mean() * 1e3
     loop.run()
-    result = loop.result()
+    result = loop.results()[0]
     trace = result.trace
     error_m = np.linalg.norm(trace.cube_pos_world_m - trace.goal_world_m, axis=1)
     return CarryFigures(

@@ -40,7 +40,7 @@ class EngineTimes:
     def table(self) -> str:
         ray_total = self.ray_start_s + self.ray_tasks_s + self.ray_stop_s
         rows = [
-            f"bench --engine: {self.workers} workers, one task each (episode imports, "
+            f"bench engine: {self.workers} workers, one task each (episode imports, "
             f"then {HOLD_S:g} s held); both measured in this run",
             f"{'':34s}{'[s]':>8s}",
             f"{'Ray: start (ray.init)':34s}{self.ray_start_s:8.2f}",

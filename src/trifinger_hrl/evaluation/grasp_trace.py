@@ -40,7 +40,7 @@ from trifinger_hrl.platform.mujoco_batch import (
     BatchedMujocoPlatform,
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.runtime.batch import BatchLoop
+from trifinger_hrl.runtime.batch import BatchLoop, Tick
 from trifinger_hrl.task import sample_trajectory
 
 TOUCH_N = 0.1  # a fingertip reading less than this is out of touch [N]
@@ -100,12 +100,12 @@ def record_grasp_trace(
     force = np.zeros((samples, n, 3))
     lone = np.zeros((samples, n, 3), dtype=bool)
 
-    def record(k: int) -> None:
-        if k % every:
+    def record(tick: Tick) -> None:
+        if tick.t % every:
             return
-        row = k // every
-        orientation[row] = platform.true_camera_observation(k).orientation_xyzw
-        reading = platform.robot_observation(k).tip_force
+        row = tick.t // every
+        orientation[row] = platform.true_camera_observation(tick.t).orientation_xyzw
+        reading = tick.robots.tip_force
         force[row] = (reading - PUSH_SENSOR_NO_CONTACT) * PUSH_SENSOR_SATURATION_N
         lone[row] = batch_policy.skills.unopposed_fingers
 
@@ -115,7 +115,7 @@ def record_grasp_trace(
         platform,
         n_steps,
         safety_config=SIMULATION_SAFETY,
-        after_tick=record,
+        on_tick=record,
     )
     loop.run(progress=progress)
     end_s = n_steps * robot.CONTROL_DT_S

@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from trifinger_hrl.runtime.episode import EpisodeTrace  # noqa: E402
+from trifinger_hrl.runtime.results import EpisodeTrace  # noqa: E402
 
 _EVERY = 10  # plot every 10th step: 12 000 points per curve is plenty
 

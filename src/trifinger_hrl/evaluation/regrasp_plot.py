@@ -1,4 +1,4 @@
-"""Top views of the re-grasp table (``trifinger-hrl regrasp-table --plot``).
+"""Top views of the re-grasp table (``trifinger-hrl regrasp-table plot``).
 
 For each table position, the heaviest cube [g] its strongest candidate holds
 statically, ``max_c capacity_kg[i, j, k, c]``, at the weakest and at the strongest of

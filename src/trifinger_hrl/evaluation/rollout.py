@@ -22,7 +22,7 @@ from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import run_batch
-from trifinger_hrl.runtime.episode import EpisodeResult
+from trifinger_hrl.runtime.results import EpisodeResult
 from trifinger_hrl.task import sample_trajectory
 
 DYNAMICS = ("nominal", "perturbed")

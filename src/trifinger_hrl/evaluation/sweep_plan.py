@@ -69,7 +69,9 @@ class SweepPlan:
                 f"{', '.join(VARIANTS)}; got {', '.join(self.variants)}"
             )
         if not self.seeds or min(self.episodes, self.envs, self.eval_n, self.eval_steps) < 1:
-            raise SweepError("--seeds, --episodes, --envs, --eval-n and --eval-steps must be ≥ 1")
+            raise SweepError(
+                "--seeds, --episodes, --episodes-per-round, --eval-n and --eval-steps must be ≥ 1"
+            )
 
     def trials(self) -> list[tuple[str, int | None]]:
         """``(variant, training seed)``; TP once, with no seed."""

@@ -70,20 +70,18 @@ class TickLogger:
 
     def __call__(self, tick) -> None:
         k, a = self._n, self._arrays
-        obs, camera = tick.robot_observation, tick.camera_observation
+        robots, camera = tick.robots, tick.camera  # row 0: the one episode
         a["t"][k] = tick.t
-        a["robot_position"][k] = obs.position
-        a["robot_velocity"][k] = obs.velocity
-        a["robot_torque"][k] = obs.torque
-        pose = camera.filtered_object_pose
-        a["object_position"][k] = pose.position
-        a["object_orientation"][k] = pose.orientation
-        a["object_timestamp"][k] = camera.cameras[0].timestamp
-        a["object_confidence"][k] = pose.confidence
-        if tick.command is not None:
-            a["command_torque"][k] = tick.command.torque
-            if tick.command.position is not None:
-                a["command_position"][k] = tick.command.position
+        a["robot_position"][k] = robots.position_rad[0]
+        a["robot_velocity"][k] = robots.velocity_radps[0]
+        a["robot_torque"][k] = robots.torque_Nm[0]
+        a["object_position"][k] = camera.position_m[0]
+        a["object_orientation"][k] = camera.orientation_xyzw[0]
+        a["object_timestamp"][k] = camera.timestamp_s[0]
+        a["object_confidence"][k] = camera.confidence[0]
+        if tick.commands is not None:
+            a["command_torque"][k] = tick.commands.torque_Nm[0]
+            a["command_position"][k] = tick.commands.position_rad[0]
         status = tick.policy.status
         if status not in self._status_names:
             self._status_names.append(status)

@@ -57,7 +57,7 @@ class VideoRecorder:
             return
         self._score -= float(tick.cost[self._scored_steps : t + 1].sum())
         self._scored_steps = t + 1
-        client = tick.platform.simfinger._pybullet_client_id
+        client = tick.platform.official.simfinger._pybullet_client_id
         self._update_marker(t, client)
         _, _, rgba, _, _ = pybullet.getCameraImage(
             self._width,

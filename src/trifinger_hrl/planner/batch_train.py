@@ -1,6 +1,7 @@
 """``trifinger-hrl train --backend mujoco``: SAC over lockstep batches of MuJoCo episodes.
 
-Training runs in *rounds*. A round is ``--envs`` official episodes run together,
+Training runs in *rounds*. A round is ``--episodes-per-round`` (the option ``envs``)
+official episodes run together,
 split over ``--workers`` Ray actors (``batch_collect``: each a ``BatchLoop`` over a
 ``BatchedMujocoPlatform``), plus one row per ``--eval-seeds`` seed that follows the
 round's frozen deterministic actor. Every 10 s of simulated time the workers hand over
@@ -66,7 +67,8 @@ def export_gaussian_actor(model) -> GaussianActor:
 
 
 def worker_count(options: TrainOptions) -> int:
-    """``--workers``, or one per core (at most 2 here), never more than ``--envs``."""
+    """``--workers``, or one per core (at most 2 here), never more than ``envs``
+    (``--episodes-per-round``)."""
     wanted = options.workers or min(os.cpu_count() or 1, 2)
     return max(1, min(wanted, options.envs))
 
@@ -77,7 +79,7 @@ def _split(items: tuple, parts: int) -> list[tuple]:
 
 
 def train_batched(options: TrainOptions, model, state: dict, checkpoint, out: Path, log) -> None:
-    """Run rounds until the budget (``--episodes``, else ``--steps`` decisions) is spent,
+    """Run rounds until the budget (``--episodes``, else ``--decisions``) is spent,
     then evaluate the final model unless that was done already.
 
     ``state`` holds ``episodes``, ``steps`` (decisions), ``rounds``, ``best_score`` and

@@ -1,7 +1,7 @@
 """The high level as a gymnasium environment: one step = one contact decision.
 
 ``step(action)`` hands the 6-number contact action to a ``ContactPlannerPolicy``
-and runs the official 1 kHz episode (``EpisodeLoop``: safety layer, classical
+and runs the official 1 kHz episode (``runtime.episode.episode_loop``: safety layer, classical
 skills, PyBullet or MuJoCo) until the next decision is due: the goal changes, the cube is
 dropped, or the episode ends.
 
@@ -33,7 +33,8 @@ from trifinger_hrl.platform.randomized import (
     cube_mass_and_mu,
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.runtime.episode import EpisodeLoop
+from trifinger_hrl.runtime.batch import BatchLoop
+from trifinger_hrl.runtime.episode import episode_loop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 from trifinger_hrl.task import Trajectory, paper_reward, sample_trajectory
 
@@ -68,7 +69,7 @@ class HighLevelEnv(gym.Env):
         self.config = config
         self.observation_space = gym.spaces.Box(OBS_LOW, OBS_HIGH, (OBS_DIM,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
-        self._loop: EpisodeLoop | None = None
+        self._loop: BatchLoop | None = None
         self._cube = (0.0, 0.0)  # (mass [kg], tip–cube μ) of the episode's cube
         self.policy = ContactPlannerPolicy(config=config.skill)
 
@@ -77,7 +78,7 @@ class HighLevelEnv(gym.Env):
         trajectory, dynamics = draw_episode(self.np_random, self.config.dynamics)
         self._cube = cube_mass_and_mu(dynamics)
         platform = make_platform(self.config.backend, dynamics, keep_action_log=False)
-        self._loop = EpisodeLoop(
+        self._loop = episode_loop(
             self.policy,
             trajectory,
             platform,
@@ -96,20 +97,21 @@ class HighLevelEnv(gym.Env):
         loop.run(stop_after_tick=lambda: policy.decision_due)
         k = loop.k
         drops = policy.drops - drops0
+        goal_world_m = loop.trajectories[0].goals_of_steps(k0, k)
         terms = {
-            "tracking": paper_reward(loop.goal_world_m[k0:k], loop.cube_pos_world_m[k0:k]),
+            "tracking": paper_reward(goal_world_m, loop.cube_pos_world_m[k0:k, 0]),
             "drop": -self.config.drop_penalty * drops,
         }
-        camera = loop.platform.get_camera_observation(loop.last_t)
-        observation = policy.observation(k, camera)
+        camera = loop.camera  # what the policy saw on the last tick
+        observation = policy.observation_of(k, camera.position_m[0], camera.orientation_xyzw[0], 0)
         info = {
             "reward_terms": terms,
-            "official_cost": float(np.sum(loop.cost[k0:k])),
+            "official_cost": float(np.sum(loop.cost_through(k - 1)[k0:k, 0])),
             "drops": drops,
             "ticks": k - k0,
         }
         if loop.done:
-            result = loop.result()
+            result = loop.results()[0]
             info["episode_score"], info["episode_drops"] = result.score, result.drops
             info["cube_mass_kg"], info["tip_cube_mu"] = self._cube
         return observation, float(sum(terms.values())), loop.done, False, info

@@ -16,7 +16,7 @@ cube at ``(x, y, ψ)`` the chooser takes the 2 × 2 × 2 grid nodes around it an
 the candidate that is strongest where it is weakest around the cube (a candidate out of
 reach at any of the nodes scores 0). Where no candidate scores above 0, or the cube is
 outside the grid, the planner's contacts are kept. The look-up costs about 90 µs on
-the project's machine (``trifinger-hrl regrasp-table --check``). The cube's height is
+the project's machine (``trifinger-hrl regrasp-table check``). The cube's height is
 not looked at: the table is for a cube resting on the table, where a re-grasp finds it.
 
 Measured (docs/robustness.md): it keeps about three quarters of the search's gain on

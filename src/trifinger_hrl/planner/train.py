@@ -111,9 +111,9 @@ class _Checkpoint:
 def _resumed_options(
     options_file: Path, given: TrainOptions, given_flags: frozenset[str]
 ) -> TrainOptions:
-    """The run's saved options. The budget (``--steps``, ``--episodes``) comes from the new
-    command, and so does ``--address``; ``--envs`` and ``--workers`` too where it gives
-    them (``given_flags``)."""
+    """The run's saved options. The budget (``--decisions``, ``--episodes``) comes from the
+    new command, and so does ``--address``; ``envs`` (``--processes`` /
+    ``--episodes-per-round``) and ``--workers`` too where it gives them (``given_flags``)."""
     try:
         saved = json.loads(options_file.read_text())
         saved["out"] = Path(saved["out"])
@@ -195,7 +195,7 @@ def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, 
 
 def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> Path:
     """Train (or resume) and return the path of the best model. ``given_flags``: the
-    options the command line set (a resumed run keeps its ``--envs`` and ``--workers``
+    options the command line set (a resumed run keeps its ``envs`` and ``--workers``
     unless given)."""
     import torch
 

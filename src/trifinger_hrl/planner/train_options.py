@@ -1,4 +1,6 @@
-"""Options of ``trifinger-hrl train``: a dataclass whose fields become the CLI flags.
+"""Options of ``trifinger-hrl train``: a dataclass whose fields become the CLI flags
+(``steps`` is ``--decisions``; ``envs`` is ``--processes`` on PyBullet and
+``--episodes-per-round`` on MuJoCo, see ``commands.train``).
 
 Kept apart from ``train`` so that the CLI can build its parser without importing
 the simulator or stable-baselines3 (the real-robot path loads neither).
@@ -16,6 +18,15 @@ from trifinger_hrl.platform.randomized import RANDOMIZATIONS
 
 class TrainingError(TrifingerHrlError, RuntimeError):
     """Training cannot start or resume with the given folder and options."""
+
+
+#: the flags whose names differ from their fields'
+_FLAGS = {"steps": "--decisions", "envs": "--processes / --episodes-per-round"}
+
+
+def flag_of(field_name: str) -> str:
+    """The command-line flag of a ``TrainOptions`` field."""
+    return _FLAGS.get(field_name, "--" + field_name.replace("_", "-"))
 
 
 @dataclass(frozen=True)
@@ -36,10 +47,12 @@ class TrainOptions:
         default="pybullet",
         metadata={"help": "simulator of the training episodes: pybullet or mujoco"},
     )
-    steps: int = field(default=500, metadata={"help": "high-level steps (contact decisions)"})
+    steps: int = field(default=500, metadata={"help": "contact decisions to train"})
     episodes: int = field(
         default=0,
-        metadata={"help": "training episodes, in place of --steps (MuJoCo only; 0: use --steps)"},
+        metadata={
+            "help": "training episodes, in place of --decisions (MuJoCo only; 0: use --decisions)"
+        },
     )
     envs: int = field(
         default=1,
@@ -61,17 +74,17 @@ class TrainOptions:
     resume: bool = field(
         default=False,
         metadata={
-            "help": "continue from OUT/checkpoint with the run's options; only --steps, "
-            "--episodes, --address (from this command), --envs and --workers (where "
-            "given) change"
+            "help": "continue from OUT/checkpoint with the run's options; only --decisions, "
+            "--episodes, --address (from this command), --processes / --episodes-per-round "
+            "and --workers (where given) change"
         },
     )
     seed: int = field(default=0, metadata={"help": "seed of SAC and the training episodes"})
     episode_s: float = field(default=120.0, metadata={"help": "episode length [s]"})
-    eval_every: int = field(default=125, metadata={"help": "steps between evaluations"})
+    eval_every: int = field(default=125, metadata={"help": "decisions between evaluations"})
     eval_seeds: str = field(default="1000", metadata={"help": "comma-separated eval seeds"})
-    learning_starts: int = field(default=30, metadata={"help": "random steps before learning"})
-    gradient_steps: int = field(default=16, metadata={"help": "SAC updates per step"})
+    learning_starts: int = field(default=30, metadata={"help": "random decisions before learning"})
+    gradient_steps: int = field(default=16, metadata={"help": "SAC updates per decision"})
     batch_size: int = field(default=128, metadata={"help": "SAC minibatch"})
     gamma: float = field(default=0.9, metadata={"help": "discount per decision"})
     learning_rate: float = field(default=3e-4, metadata={"help": "Adam step size"})
@@ -95,7 +108,7 @@ class TrainOptions:
         positive = ("steps", "envs", "eval_every", "gradient_steps", "batch_size", "hidden")
         for name in positive:
             if getattr(self, name) < 1:
-                raise TrainingError(f"--{name.replace('_', '-')} must be ≥ 1")
+                raise TrainingError(f"{flag_of(name)} must be ≥ 1")
         if self.episodes < 0 or self.workers < 0:
             raise TrainingError("--episodes and --workers must be ≥ 0")
         if self.backend != "mujoco" and not self.resume:  # resume: the run's backend decides

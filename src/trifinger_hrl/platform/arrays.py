@@ -31,6 +31,30 @@ class RobotStates:
         )
 
 
+@dataclass(frozen=True, slots=True)
+class RobotObservations(RobotStates):
+    """What the robot reports of N episodes (row ``i``: episode ``i``).
+
+    Attributes:
+        position_rad: (N, 9) joint positions [rad].
+        velocity_radps: (N, 9) joint velocities [rad/s].
+        torque_Nm: (N, 9) joint torques applied by the step's action [N·m].
+        tip_force: (N, 3) push sensor readings [dimensionless, in [0, 1]].
+    """
+
+    torque_Nm: np.ndarray
+    tip_force: np.ndarray
+
+    @classmethod
+    def from_observation(cls, robot_observation) -> RobotObservations:
+        return cls(
+            np.asarray(robot_observation.position, dtype=float)[None],
+            np.asarray(robot_observation.velocity, dtype=float)[None],
+            np.asarray(robot_observation.torque, dtype=float)[None],
+            np.asarray(robot_observation.tip_force, dtype=float)[None],
+        )
+
+
 @dataclass(frozen=True)
 class CameraFrames:
     """The (delayed, 10 Hz) object pose of N episodes, as the policy sees it."""
@@ -49,6 +73,11 @@ class CameraFrames:
             np.array([float(camera_observation.cameras[0].timestamp)]),
             np.array([float(pose.confidence)]),
         )
+
+    @classmethod
+    def lost(cls, n: int = 1) -> CameraFrames:
+        """Frames that carry no pose (NaN, confidence 0): an unreadable camera observation."""
+        return cls(np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.zeros(n), np.zeros(n))
 
 
 @dataclass(frozen=True)

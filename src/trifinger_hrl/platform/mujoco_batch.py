@@ -29,12 +29,11 @@ gathered in one ``np.concatenate`` of views into the datas (``_DataViews``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.platform.arrays import CameraFrames, RobotStates
+from trifinger_hrl.platform.arrays import CameraFrames, RobotObservations
 from trifinger_hrl.platform.latency_noise import CommandLatency, FrameNoise
 from trifinger_hrl.platform.mujoco_model import MujocoPhysics, build_model, physics_of
 from trifinger_hrl.platform.randomized import DynamicsSample
@@ -58,23 +57,6 @@ _ONE = np.array(1.0)
 _XYZW = np.array([4, 5, 6, 3])  # x y z w of a free joint's (x y z qw qx qy qz)
 _N_JOINTS = robot.N_JOINTS
 _N_TIPS = robot.N_FINGERS
-
-
-@dataclass(frozen=True, slots=True)
-class BatchRobotObservation(RobotStates):
-    """The robot state of N episodes (row ``i``: episode ``i``); read-only arrays.
-
-    Attributes:
-        position_rad: (N, 9) joint positions [rad].
-        velocity_radps: (N, 9) joint velocities [rad/s].
-        torque_Nm: (N, 9) joint torques applied by the step's action [N·m] (after PD,
-            clip and safety damping).
-        tip_force: (N, 3) push sensor readings, ``SimFinger``'s model
-            ``min(force / 5 N + 0.05, 1)`` [dimensionless, 0.05 without contact].
-    """
-
-    torque_Nm: np.ndarray
-    tip_force: np.ndarray
 
 
 class _DataViews:
@@ -220,8 +202,8 @@ class BatchedMujocoPlatform:
         self._set_state(self._views.state())
         self._before = self._after
         self._torque = _read_only(np.zeros(self._shape))
-        self._observation_before: BatchRobotObservation | None = None
-        self._observation_after: BatchRobotObservation | None = None
+        self._observation_before: RobotObservations | None = None
+        self._observation_after: RobotObservations | None = None
 
     # --- stepping ---------------------------------------------------------------
 
@@ -280,7 +262,7 @@ class BatchedMujocoPlatform:
 
     # --- observations -----------------------------------------------------------
 
-    def robot_observation(self, t: int) -> BatchRobotObservation:
+    def robot_observation(self, t: int) -> RobotObservations:
         """``get_robot_observation(t)``: before action ``t`` (t = ``self.t``) or after it."""
         self._check_t(t)
         if t == self._t:
@@ -389,12 +371,12 @@ class BatchedMujocoPlatform:
         np.maximum(torque, _MIN_TORQUE_NM, out=torque)
         return _read_only(torque)
 
-    def _robot_observation(self, state) -> BatchRobotObservation:
+    def _robot_observation(self, state) -> RobotObservations:
         q, qd, touch_N = state
         tip_force = touch_N / _TOUCH_SATURATION_N
         tip_force += _TOUCH_NO_CONTACT
         np.minimum(tip_force, _ONE, out=tip_force)
-        return BatchRobotObservation(q, qd, self._torque, _read_only(tip_force))
+        return RobotObservations(q, qd, self._torque, _read_only(tip_force))
 
     def _camera_update(self, next_t: int) -> None:
         """``TriFingerPlatform._camera_update`` for every episode, before step ``next_t``.

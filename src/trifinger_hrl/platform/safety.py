@@ -21,10 +21,10 @@ Each tick ``SafetyLayer.command`` asks the policy for a command and makes it saf
 Every intervention is counted in ``InterventionCounts``.
 
 The layer guards N episodes at once (``command_batch``: arrays with the episode as
-first axis, one count per episode); ``command`` is the one-episode form the real
-robot runs. In a batch of N > 1, episodes that need a hold get it while the policy is
-still stepped for all of them (its paths of a held episode do not pause), and a policy
-that raises gives every episode a safe hold.
+first axis, one count per episode; the robot is N = 1); ``command`` is its form for
+the official observation objects of one episode. In a batch of N > 1, episodes that
+need a hold get it while the policy is still stepped for all of them (its paths of a
+held episode do not pause), and a policy that raises gives every episode a safe hold.
 """
 
 from __future__ import annotations
@@ -94,6 +94,21 @@ def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
     for values in arrays[1:]:
         total = total + values.sum(axis=1)
     return np.isfinite(total)
+
+
+def one_episode_act(act: ActFunction, robot_observation, camera_observation) -> BatchActFunction:
+    """``act`` (a one-episode policy of the official observation objects) as the batch
+    form ``command_batch`` asks; an answer that is not a ``JointCommand`` is a NaN row
+    (a bad command)."""
+
+    def act_batch(t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
+        command = act(t, robot_observation, camera_observation)
+        if not isinstance(command, JointCommand):
+            nan = np.full((1, robot.N_JOINTS), np.nan)
+            return JointCommands(nan, nan.copy())
+        return JointCommands.of(command)
+
+    return act_batch
 
 
 class TrackingMonitor:
@@ -213,29 +228,15 @@ class SafetyLayer:
     def command(
         self, t: int, robot_observation, camera_observation, act: ActFunction
     ) -> JointCommand:
-        """A safe command for the next tick of a one-episode layer; never raises."""
-
-        def act_batch(t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
-            command = act(t, robot_observation, camera_observation)
-            if not isinstance(command, JointCommand):
-                return JointCommands(np.full((1, 9), np.nan), np.full((1, 9), np.nan))
-            return JointCommands.of(command)
-
-        return self.command_one(t, robot_observation, camera_observation, act_batch)
-
-    def command_one(
-        self, t: int, robot_observation, camera_observation, act: BatchActFunction
-    ) -> JointCommand:
-        """``command`` for a policy that answers arrays (``act_batch``) of one episode."""
+        """A safe command for the next tick of a one-episode layer, from the official
+        observation objects and a policy that answers them; never raises."""
         try:
             camera = CameraFrames.from_observation(camera_observation)
         except (AttributeError, TypeError, ValueError, IndexError):
-            camera = CameraFrames(
-                np.full((1, 3), np.nan), np.full((1, 4), np.nan), np.zeros(1), np.zeros(1)
-            )
-        return self.command_batch(
-            t, RobotStates.from_observation(robot_observation), camera, act
-        ).command()
+            camera = CameraFrames.lost()
+        act_batch = one_episode_act(act, robot_observation, camera_observation)
+        robots = RobotStates.from_observation(robot_observation)
+        return self.command_batch(t, robots, camera, act_batch).command()
 
     def filter(self, command: JointCommand, q: np.ndarray, dq: np.ndarray) -> JointCommand:
         """``filter_batch`` of one finite command."""
