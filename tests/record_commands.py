@@ -29,9 +29,9 @@ BACKENDS = ("pybullet", "mujoco")
 
 def record(path: str, steps: int, seed: int, inputs_only: bool = False) -> None:
     import trifinger_hrl
-    from trifinger_hrl.evaluation.tick_log import TickLogger
     from trifinger_hrl.platform.safety import SIMULATION_SAFETY
     from trifinger_hrl.runtime.episode import run_episode
+    from trifinger_hrl.runtime.tick_log import TickLogger
     from trifinger_hrl.task import sample_trajectory
 
     arrays = {}

@@ -6,7 +6,8 @@ import pytest
 import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.evaluation.rollout import episode_dynamics, rollout
+from trifinger_hrl.evaluation.dynamics import episode_dynamics
+from trifinger_hrl.evaluation.rollout import rollout
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyLayer

@@ -16,19 +16,20 @@ import pytest
 
 from cli_helpers import alive, descendants, ray_workers
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.planner.batch_collect import (
+from trifinger_hrl.planner.numpy_actor import NumpyActor
+from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
+from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.task import paper_reward
+from trifinger_hrl.training.actor_export import export_actor
+from trifinger_hrl.training.batch_collect import (
     EpisodeDraw,
     GaussianActor,
     RoundPlan,
     RoundRunner,
     RoundWorker,
 )
-from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
-from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
-from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
-from trifinger_hrl.planner.policies import load_policy
-from trifinger_hrl.planner.training_log import EPISODE_COLUMNS
-from trifinger_hrl.task import paper_reward
+from trifinger_hrl.training.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.training.training_log import EPISODE_COLUMNS
 
 BIN = Path(sys.executable).parent
 TINY = [
@@ -60,7 +61,7 @@ def test_the_gaussian_actor_is_sb3s_distribution():
     model = SAC("MlpPolicy", HighLevelEnv(), policy_kwargs={"net_arch": [16, 16]}, seed=3)
     with torch.no_grad():  # a log std that varies with the observation
         model.policy.actor.log_std.weight.normal_(0.0, 0.5)
-    from trifinger_hrl.planner.batch_train import export_gaussian_actor
+    from trifinger_hrl.training.batch_train import export_gaussian_actor
 
     actor = export_gaussian_actor(model)
     rng = np.random.default_rng(0)
@@ -87,8 +88,8 @@ def test_a_tp_start_proposes_tps_contacts_and_still_learns():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import SAC
 
-    from trifinger_hrl.planner.batch_train import export_gaussian_actor
-    from trifinger_hrl.planner.train import start_at_tp
+    from trifinger_hrl.training.batch_train import export_gaussian_actor
+    from trifinger_hrl.training.train import start_at_tp
 
     env = HighLevelEnv()
     model = SAC("MlpPolicy", env, policy_kwargs={"net_arch": [16, 16]}, seed=3, batch_size=4)
@@ -301,7 +302,7 @@ def _session_dirs(pids) -> set[str]:
 
 
 def test_a_resumed_log_keeps_the_columns_it_was_started_with(tmp_path):
-    from trifinger_hrl.planner.training_log import append_csv as _append_csv
+    from trifinger_hrl.training.training_log import append_csv as _append_csv
 
     path = tmp_path / "episodes.csv"
     path.write_text("step,episode,drops\n1,1,0\n")  # written by an older version

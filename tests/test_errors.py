@@ -32,7 +32,7 @@ def test_every_error_class_derives_from_the_package_base():
 
 
 def test_the_base_keeps_the_builtin_error_it_refines():
-    from trifinger_hrl.evaluation.sweep_records import DamagedRecordError
+    from trifinger_hrl.experiments.sweep_records import DamagedRecordError
     from trifinger_hrl.platform.factory import PlatformUnavailableError
     from trifinger_hrl.task import InvalidTrajectoryError
 

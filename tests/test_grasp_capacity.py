@@ -9,7 +9,7 @@ from trifinger_hrl import robot
 from trifinger_hrl.control.grasp_capacity import GRAVITY_MPS2, holdable_mass
 from trifinger_hrl.control.grasp_qp import grasp_matrix
 from trifinger_hrl.control.kinematics import TriFingerKinematics
-from trifinger_hrl.evaluation.capacity_map import capacity_markdown, capacity_table
+from trifinger_hrl.diagnostics.capacity_map import capacity_markdown, capacity_table
 from trifinger_hrl.geometry import rot_z
 from trifinger_hrl.planner.contact_space import contacts_from_action
 
@@ -86,8 +86,8 @@ def _report(tmp_path, dynamics: str, segments: list[tuple[tuple, int]]):
 
 
 def test_segment_margins_are_the_capacity_at_each_goal_over_the_episodes_cube(tmp_path, kin):
-    from trifinger_hrl.evaluation.rollout import episode_dynamics
-    from trifinger_hrl.evaluation.segment_margin import margin_table, segment_margins
+    from trifinger_hrl.diagnostics.segment_margin import margin_table, segment_margins
+    from trifinger_hrl.evaluation.dynamics import episode_dynamics
 
     centre, edge = (0.0, 0.0, 0.065), (0.0, 0.15, 0.0335)
     unreachable = (0.0, -0.25, 0.05)  # outside the arena: the tips cannot get there
@@ -110,7 +110,7 @@ def test_segment_margins_are_the_capacity_at_each_goal_over_the_episodes_cube(tm
 
 
 def test_segment_margins_refuse_a_report_without_segments(tmp_path):
-    from trifinger_hrl.evaluation.segment_margin import MarginReportError, segment_margins
+    from trifinger_hrl.diagnostics.segment_margin import MarginReportError, segment_margins
 
     old = tmp_path / "old.json"
     old.write_text(json.dumps({"dynamics": "nominal", "episodes": [{"seed": 0}]}))

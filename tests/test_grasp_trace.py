@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from cli_helpers import assert_bad_input, cli
-from trifinger_hrl.evaluation.grasp_trace import (
+from trifinger_hrl.diagnostics.grasp_trace import (
     GraspTrace,
     carries_from_phases,
     moves,

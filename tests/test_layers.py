@@ -4,8 +4,10 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "trifinger_hrl"
-#: cli → commands → evaluation → planner → skills → control → runtime / platform → top-level
-RANK = {"cli": 7, "commands": 6, "evaluation": 5, "planner": 4, "skills": 3, "control": 2}
+#: cli → commands → experiments → diagnostics → evaluation → plots → training → planner →
+#: skills → control → runtime / platform → top-level
+RANK = {"cli": 11, "commands": 10, "experiments": 9, "diagnostics": 8, "evaluation": 7}
+RANK |= {"plots": 6, "training": 5, "planner": 4, "skills": 3, "control": 2}
 RANK |= {"runtime": 1, "platform": 1}
 
 
@@ -36,6 +38,11 @@ def _imports() -> dict[str, set[str]]:
             targets |= {resolve(n) for n in names if n.startswith("trifinger_hrl")}
         edges[module] = {t for t in targets if t and t != module}
     return edges
+
+
+def test_every_package_has_a_rank():
+    packages = {p.parent.name for p in PACKAGE.glob("*/__init__.py")} - {"cli"}
+    assert packages == set(RANK) - {"cli"}
 
 
 def _rank(module: str) -> int | None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation import calibration
+from trifinger_hrl.experiments import calibration
 from trifinger_hrl.official import TriFingerPlatform, move_cube
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform import make_platform

@@ -15,9 +15,10 @@ from trifinger_hrl.planner.learned import (
     InvalidModelError,
     load_sac_model,
 )
-from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
+from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.training.actor_export import export_actor
 
 SB3_ATOL = 1e-5  # SB3 evaluates in float32: measured up to 1.5e-6 from the exact actions
 EXACT_ATOL = 1e-12  # the same network evaluated in float64

@@ -6,7 +6,6 @@ from stable_baselines3.common.env_checker import check_env
 
 from trifinger_hrl import robot
 from trifinger_hrl.planner.contact_space import ACTION_DIM, USABLE_FRACTION
-from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.planner.learned import LEARNED_ACTION_SCALE, ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, cube_tilt, planner_observation
 from trifinger_hrl.planner.policies import load_policy
@@ -14,6 +13,7 @@ from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward
+from trifinger_hrl.training.env import HighLevelEnv, PlannerEnvConfig
 
 SHORT = PlannerEnvConfig(n_steps=1500)
 

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from trifinger_hrl.diagnostics.drop_timing import DropTimingError, drop_timing, timing_table
 from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
-from trifinger_hrl.evaluation.drop_timing import DropTimingError, drop_timing, timing_table
 from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.report import EpisodeReport
 

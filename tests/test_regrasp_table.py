@@ -7,14 +7,13 @@ from trifinger_hrl.planner.contact_space import contacts_from_action
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.planner.regrasp_table import (
     TABLE_HEIGHT_M,
-    RegraspGrid,
     RegraspTable,
     RegraspTableError,
-    column_capacity_kg,
     shipped_table,
 )
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
 from trifinger_hrl.skills.grasp_and_carry import CubeView, SettingError
+from trifinger_hrl.training.regrasp_table import RegraspGrid, build_table, column_capacity_kg
 
 
 def _toy_table(capacity_kg: np.ndarray) -> RegraspTable:
@@ -47,7 +46,7 @@ def test_the_shipped_table_holds_what_the_search_computes():
 
 def test_a_small_build_matches_the_search_node_by_node():
     grid = RegraspGrid(half_extent_m=0.04, step_m=0.04, yaw_nodes=2, max_radius_m=0.04)
-    table = RegraspTable.build(grid, count=3)
+    table = build_table(grid, count=3)
     assert table.capacity_kg.shape == (3, 3, 2, 3)
     chooser = StrongestContacts(3, 0.4)
     for i, j in ((1, 1), (1, 2)):

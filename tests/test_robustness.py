@@ -8,10 +8,11 @@ import pytest
 
 from cli_helpers import assert_bad_input, cli
 from trifinger_hrl import robot
+from trifinger_hrl.diagnostics.arena_map import arena_map
 from trifinger_hrl.evaluation.analysis import segment_records
-from trifinger_hrl.evaluation.arena_map import ArenaMapError, arena_map, load_episodes
 from trifinger_hrl.evaluation.evaluate import make_episode_platform
-from trifinger_hrl.evaluation.robustness import (
+from trifinger_hrl.evaluation.report import ReportError, load_episodes
+from trifinger_hrl.experiments.robustness import (
     FRICTION_SCALES,
     MASS_SCALES,
     NOISE_MM,
@@ -175,7 +176,7 @@ def test_arena_map_draws_any_report_and_rejects_old_ones(tiny_run, tmp_path):
     old.parent.mkdir()
     without_segments = {k: v for k, v in episodes[0].items() if k != "segments"}
     old.write_text(json.dumps({"episodes": [without_segments]}))
-    with pytest.raises(ArenaMapError, match="no per-segment records"):
+    with pytest.raises(ReportError, match="no per-segment records"):
         load_episodes([report, old])
     proc = cli("arena-map", str(report), str(old), "--out", str(tmp_path / "none.png"))
     assert_bad_input(proc, "has no per-segment records")

@@ -312,7 +312,7 @@ print('core only')
 @pytest.mark.slow
 def test_full_run_against_standin_robot(tmp_path):
     """./run on the 'real' backend, a whole 120 000-tick episode, as on the robot."""
-    from trifinger_hrl.evaluation.tick_log import load_tick_log
+    from trifinger_hrl.runtime.tick_log import load_tick_log
     from trifinger_hrl.task import sample_trajectory
 
     trajectory = sample_trajectory(3)
@@ -357,7 +357,7 @@ def test_pose_age_is_counted_in_robot_steps_not_by_comparing_clocks(camera_clock
 
 def test_run_follows_the_robots_time_index_when_it_is_late(tmp_path):
     """The robot repeats the last action when the user is late; the loop ends on time."""
-    from trifinger_hrl.evaluation.tick_log import load_tick_log
+    from trifinger_hrl.runtime.tick_log import load_tick_log
 
     log = tmp_path / "log.npz"
     proc = subprocess.run(

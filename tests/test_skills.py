@@ -304,7 +304,7 @@ def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     in the first 7 s with the bound and holds it without, or the other way round."""
     import dataclasses
 
-    from trifinger_hrl.evaluation.rollout import episode_dynamics
+    from trifinger_hrl.evaluation.dynamics import episode_dynamics
     from trifinger_hrl.platform.mujoco_model import physics_of
     from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
     from trifinger_hrl.platform.randomized import RandomizedPlatform

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 
 from cli_helpers import assert_bad_input, cli
-from trifinger_hrl.evaluation import sweep
-from trifinger_hrl.evaluation.sweep import run_sweep
-from trifinger_hrl.evaluation.sweep_plan import SweepError, SweepPlan
-from trifinger_hrl.evaluation.sweep_records import (
+from trifinger_hrl.experiments import sweep
+from trifinger_hrl.experiments.sweep import run_sweep
+from trifinger_hrl.experiments.sweep_plan import SweepError, SweepPlan
+from trifinger_hrl.experiments.sweep_records import (
     DamagedRecordError,
     EvaluationRecord,
     TrialRecord,
     plan_fields,
     read_records,
 )
-from trifinger_hrl.evaluation.sweep_report import (
+from trifinger_hrl.experiments.sweep_report import (
     build_report,
     comparisons,
     mean_interval,

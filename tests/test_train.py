@@ -15,10 +15,10 @@ import pytest
 from trifinger_hrl.planner.learned import InvalidModelError
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.planner.policies import load_policy
-from trifinger_hrl.planner.training_log import EPISODE_COLUMNS, EVALUATION_COLUMNS
 from trifinger_hrl.platform.factory import make_platform
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.episode import run_episode
+from trifinger_hrl.training.training_log import EPISODE_COLUMNS, EVALUATION_COLUMNS
 
 BIN = Path(sys.executable).parent
 TINY = [

@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _train_run_variant(label: str, folder: str):
-    from trifinger_hrl.evaluation.ablation import Variant
+    from trifinger_hrl.experiments.ablation import Variant
 
     folder_path = Path(folder)
     model = folder_path / "best_model.zip"
@@ -33,7 +33,7 @@ def _train_run_variant(label: str, folder: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.ablation import ablation_markdown, run_ablation, shipped_variants
+    from trifinger_hrl.experiments.ablation import ablation_markdown, run_ablation, shipped_variants
 
     trajectories, replay = trajectories_and_replay(args)
     variants = shipped_variants()

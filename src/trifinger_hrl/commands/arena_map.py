@@ -13,7 +13,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import arena_map
+    from trifinger_hrl.diagnostics.arena_map import arena_map
 
     print(f"arena map: {arena_map(args.reports, args.out)}")
     return 0

@@ -41,7 +41,7 @@ def _check_ticks(args: argparse.Namespace, least: int = MIN_TICKS) -> None:
 
 
 def _tick(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.bench import bench_policy
+    from trifinger_hrl.experiments.bench import bench_policy
     from trifinger_hrl.task import sample_trajectory
 
     _check_ticks(args)
@@ -51,7 +51,7 @@ def _tick(args: argparse.Namespace) -> int:
 
 
 def _backends(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.bench import backends_table, bench_backends
+    from trifinger_hrl.experiments.bench import backends_table, bench_backends
     from trifinger_hrl.task import sample_trajectory
 
     _check_ticks(args)
@@ -62,7 +62,7 @@ def _backends(args: argparse.Namespace) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.bench import TURN_TICKS, bench_batch
+    from trifinger_hrl.experiments.bench import TURN_TICKS, bench_batch
 
     _check_ticks(args)
     load_policy(args.policy)
@@ -75,7 +75,7 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _engine(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.engine_bench import bench_engine
+    from trifinger_hrl.experiments.engine_bench import bench_engine
     from trifinger_hrl.parallel import local_workers
 
     print(bench_engine(local_workers(args.workers, os.cpu_count() or 1)).table())

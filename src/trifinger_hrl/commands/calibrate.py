@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.calibration import calibrate, write_calibration
+    from trifinger_hrl.experiments.calibration import calibrate, write_calibration
 
     if not 20_000 < args.steps <= robot.EPISODE_STEPS:
         raise CliInputError(f"--steps must be in (20000, {robot.EPISODE_STEPS}], got {args.steps}")

@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _map(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.capacity_map import (
+    from trifinger_hrl.diagnostics.capacity_map import (
         capacity_markdown,
         capacity_table,
         write_capacity,
@@ -47,7 +47,7 @@ def _map(args: argparse.Namespace) -> int:
 
 def _margins(args: argparse.Namespace) -> int:
     from trifinger_hrl.atomic import write_text_atomic
-    from trifinger_hrl.evaluation.segment_margin import margin_table, segment_margins
+    from trifinger_hrl.diagnostics.segment_margin import margin_table, segment_margins
 
     tables = []
     for report in args.reports:

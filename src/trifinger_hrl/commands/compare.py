@@ -17,8 +17,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import load_episodes
     from trifinger_hrl.evaluation.paired import comparison_table, paired_comparison
+    from trifinger_hrl.evaluation.report import load_episodes
 
     comparison = paired_comparison(load_episodes(args.base), load_episodes(args.new))
     print(comparison_table(comparison, " + ".join(args.base), " + ".join(args.new)), end="")

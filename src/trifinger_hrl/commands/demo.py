@@ -20,9 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.plots import plot_tracking
-    from trifinger_hrl.evaluation.video import VideoRecorder
     from trifinger_hrl.platform.factory import make_platform
+    from trifinger_hrl.plots.tracking import plot_tracking
+    from trifinger_hrl.plots.video import VideoRecorder
     from trifinger_hrl.runtime.episode import run_episode
     from trifinger_hrl.task import sample_trajectory
 

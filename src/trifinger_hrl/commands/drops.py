@@ -14,8 +14,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.arena_map import load_episodes
-    from trifinger_hrl.evaluation.drop_timing import DropTimingError, drop_timing, timing_table
+    from trifinger_hrl.diagnostics.drop_timing import DropTimingError, drop_timing, timing_table
+    from trifinger_hrl.evaluation.report import load_episodes
 
     tables = []
     for report in args.reports:

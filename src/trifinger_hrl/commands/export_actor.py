@@ -15,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from trifinger_hrl.planner.learned import load_sac_model
-    from trifinger_hrl.planner.numpy_actor import export_actor
+    from trifinger_hrl.training.actor_export import export_actor
 
     out = Path(args.out) if args.out else Path(args.model).with_suffix(".npz")
     if out.suffix != ".npz":

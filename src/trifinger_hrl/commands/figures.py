@@ -11,7 +11,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.figures import plot_contacts, plot_quintic
+    from trifinger_hrl.plots.figures import plot_contacts, plot_quintic
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

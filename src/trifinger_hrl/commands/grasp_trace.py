@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.grasp_trace import record_grasp_trace, write_trace
+    from trifinger_hrl.diagnostics.grasp_trace import record_grasp_trace, write_trace
 
     if min(args.n, args.steps) < 1:
         raise CliInputError(f"--n and --steps must be ≥ 1, got {args.n} and {args.steps}")

@@ -12,7 +12,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.tick_log import load_tick_log, plot_tick_log
+    from trifinger_hrl.plots.tick_log import plot_tick_log
+    from trifinger_hrl.runtime.tick_log import load_tick_log
 
     log = load_tick_log(args.log)
     out = Path(args.out) if args.out else Path(args.log).with_suffix(".png")

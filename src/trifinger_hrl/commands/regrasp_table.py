@@ -1,5 +1,5 @@
 """``trifinger-hrl regrasp-table build|check|plot``: the re-grasp contacts' capacities
-over cube poses on the table (``planner.regrasp_table``)."""
+over cube poses on the table (``training.regrasp_table``, ``planner.regrasp_table``)."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def _load(args: argparse.Namespace):
 
 
 def _check(args: argparse.Namespace) -> int:
-    from trifinger_hrl.planner.regrasp_table import check_lookup
+    from trifinger_hrl.training.regrasp_table import check_lookup
 
     if args.poses < 1:
         raise CliInputError(f"--poses must be ≥ 1, got {args.poses}")
@@ -53,9 +53,10 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.regrasp_plot import plot_regrasp_table
+    from trifinger_hrl.diagnostics.capacity_map import MASS_SCALES
+    from trifinger_hrl.plots.regrasp_table import plot_regrasp_table
 
-    print(f"plot: {plot_regrasp_table(_load(args), Path(args.out))}")
+    print(f"plot: {plot_regrasp_table(_load(args), Path(args.out), MASS_SCALES)}")
     return 0
 
 
@@ -64,7 +65,7 @@ def _build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from trifinger_hrl.parallel import local_workers, run_tasks
-    from trifinger_hrl.planner.regrasp_table import RegraspGrid, RegraspTable
+    from trifinger_hrl.training.regrasp_table import RegraspGrid, build_table
 
     if args.candidates < 1:
         raise CliInputError(f"--candidates must be ≥ 1, got {args.candidates}")
@@ -78,7 +79,7 @@ def _build(args: argparse.Namespace) -> int:
                 bar.update()
                 yield result
 
-        table = RegraspTable.build(grid, args.candidates, run=run)
+        table = build_table(grid, args.candidates, run=run)
     out = Path(args.out)
     table.save(out)
     strongest = table.strongest_kg()

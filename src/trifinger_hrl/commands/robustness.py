@@ -41,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.robustness import (
+    from trifinger_hrl.experiments.robustness import (
         RobustnessGrid,
         parse_values,
         run_robustness,

@@ -39,9 +39,9 @@ def _trajectory(argument: str | None):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from trifinger_hrl.evaluation.tick_log import TickLogger
     from trifinger_hrl.platform.factory import make_platform
     from trifinger_hrl.runtime.episode import run_episode
+    from trifinger_hrl.runtime.tick_log import TickLogger
 
     check_steps(args)
     check_backend(args.backend)

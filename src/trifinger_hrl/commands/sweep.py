@@ -13,7 +13,7 @@ from trifinger_hrl.commands.common import (
     add_parallel,
     given_options,
 )
-from trifinger_hrl.evaluation.sweep_plan import SweepPlan
+from trifinger_hrl.experiments.sweep_plan import SweepPlan
 
 #: flags that take comma-separated lists
 LIST_FLAGS = ("variants", "seeds")
@@ -70,7 +70,7 @@ def sweep_plan(args: argparse.Namespace) -> SweepPlan:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trifinger_hrl.evaluation.sweep_report import build_report, write_report
+    from trifinger_hrl.experiments.sweep_report import build_report, write_report
 
     out = Path(args.out)
     command = "trifinger-hrl " + " ".join(sys.argv[1:])
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         report = build_report(out, command)
         write_report(report, out)
     else:
-        from trifinger_hrl.evaluation.sweep import run_sweep
+        from trifinger_hrl.experiments.sweep import run_sweep
 
         report = run_sweep(
             sweep_plan(args), out, command, work_dir=args.work, workers=args.workers,

@@ -19,7 +19,7 @@ from trifinger_hrl.commands.common import (
     add_parallel,
     given_options,
 )
-from trifinger_hrl.planner.train_options import TrainOptions, flag_of
+from trifinger_hrl.training.train_options import TrainOptions, flag_of
 
 FLAGS = {"steps": flag_of("steps")}
 #: the field ``envs`` as each backend reads it
@@ -79,12 +79,12 @@ def run(args: argparse.Namespace) -> int:
         given["envs"] = envs
     options = TrainOptions(**given)  # flags left out take the dataclass defaults
 
-    from trifinger_hrl.planner.train import train
+    from trifinger_hrl.training.train import train
 
     best = train(options, given_flags=frozenset(given))
     print(f"best model: {best}")
     if (options.out / "episodes.csv").is_file():
-        from trifinger_hrl.evaluation.training_curve import plot_training_run
+        from trifinger_hrl.plots.training_curve import plot_training_run
 
         print(f"training curve: {plot_training_run(options.out)}")
     return 0

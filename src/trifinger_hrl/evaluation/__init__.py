@@ -1,1 +1,1 @@
-"""Official protocol: episodes, replay check, reports, plots and video."""
+"""The official protocol: episodes, replay check, reports, metrics and statistics."""

@@ -19,17 +19,17 @@ from tqdm import tqdm
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.analysis import cost_breakdown, segment_records
-from trifinger_hrl.evaluation.plots import plot_tracking
+from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
 from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
-from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
 from trifinger_hrl.parallel import check_cluster, local_workers, run_tasks
 from trifinger_hrl.planner.policies import batchable, load_policy, resolve_policy_name
 from trifinger_hrl.platform.factory import check_backend, make_platform
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.plots.tracking import plot_tracking
 from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory

@@ -16,6 +16,7 @@ import numpy as np
 
 from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.report import EpisodeReport
+from trifinger_hrl.evaluation.stats import standard_error
 
 TIE_STANDARD_ERRORS = 2.0
 
@@ -60,11 +61,6 @@ def _by_seed(episodes: Sequence[EpisodeReport], name: str) -> dict[int, EpisodeR
             raise PairingError(f"{name}: trajectory seed {episode.seed} appears twice")
         found[episode.seed] = episode
     return found
-
-
-def standard_error(values: np.ndarray) -> float:
-    """``std(values, ddof=1) / √n``; NaN for fewer than two values."""
-    return float(values.std(ddof=1) / math.sqrt(len(values))) if len(values) > 1 else math.nan
 
 
 def _summary(episodes: list[EpisodeReport]) -> RunSummary:

@@ -11,9 +11,6 @@ from dataclasses import dataclass
 
 from trifinger_hrl.skills.grasp_and_carry import Phase
 
-CARRY = Phase.CARRY.value
-RELEASE = Phase.RELEASE.value
-
 
 @dataclass(frozen=True)
 class RecoveryStats:
@@ -36,15 +33,15 @@ def recovery_stats(phase_changes: list[tuple[float, str]], episode_s: float) -> 
     dropped_at: float | None = None
     carry_since: float | None = None
     for time_s, phase in phase_changes:
-        if carry_since is not None and phase != CARRY:
+        if carry_since is not None and phase != Phase.CARRY.value:
             carrying_s += time_s - carry_since
             carry_since = None
-        if phase == CARRY and carry_since is None:
+        if phase == Phase.CARRY.value and carry_since is None:
             carry_since = time_s
             if dropped_at is not None:
                 recovery_s.append(time_s - dropped_at)
                 dropped_at = None
-        elif phase == RELEASE:
+        elif phase == Phase.RELEASE.value:
             drop_s.append(time_s)
             dropped_at = time_s
     if carry_since is not None:

@@ -1,4 +1,4 @@
-"""Evaluation reports: ``report.json`` and ``report.md``."""
+"""Evaluation reports: ``report.json`` and ``report.md``, written and read."""
 
 from __future__ import annotations
 
@@ -9,8 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl.atomic import write_text_atomic
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.evaluation.analysis import CostBreakdown, SegmentRecord
 from trifinger_hrl.evaluation.recovery import RecoveryStats
+
+
+class ReportError(TrifingerHrlError, ValueError):
+    """A report that has no per-segment records, or is no report at all."""
 
 
 @dataclass(frozen=True)
@@ -190,3 +195,35 @@ def finished_episodes(
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return episodes if same else None
+
+
+def _episodes(path: Path) -> list[dict]:
+    """The episode dicts of a ``report.json`` or of every cell of a ``robustness.json``."""
+    try:
+        data = json.loads(path.read_text())
+    except OSError as err:
+        raise ReportError(f"cannot read {path}: {err.strerror or err}") from None
+    except ValueError:
+        raise ReportError(f"{path} is not JSON") from None
+    if isinstance(data, dict) and isinstance(data.get("episodes"), list):
+        return data["episodes"]
+    if isinstance(data, dict) and isinstance(data.get("cells"), list):
+        return [e for cell in data["cells"] for e in cell.get("episodes", [])]
+    raise ReportError(f"{path} is neither a report.json nor a robustness.json")
+
+
+def load_episodes(paths: list[str | Path]) -> list[EpisodeReport]:
+    """Every episode of the reports, each with its segment records."""
+    episodes = []
+    for path in map(Path, paths):
+        found = _episodes(path)
+        if not found or any("segments" not in e for e in found):
+            raise ReportError(
+                f"{path} has no per-segment records (written before they existed); "
+                "run the evaluation again to get them"
+            )
+        try:
+            episodes += [EpisodeReport.from_dict(e) for e in found]
+        except (TypeError, KeyError, ValueError):
+            raise ReportError(f"{path}: its episodes do not have the report layout") from None
+    return episodes

@@ -17,26 +17,13 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.results import EpisodeResult
 from trifinger_hrl.task import sample_trajectory
-
-DYNAMICS = ("nominal", "perturbed")
-
-
-def episode_dynamics(dynamics: str, seed: int | None) -> DynamicsSample | None:
-    """The dynamics of the episode on trajectory ``seed``: None (nominal), or the
-    ``PERTURBED_DYNAMICS`` draw of that seed, the same for every policy and backend."""
-    if dynamics == "nominal":
-        return None
-    if dynamics == "perturbed":
-        rng = np.random.default_rng([seed if seed is not None else 0, 20211])
-        return PERTURBED_DYNAMICS.sample(rng)
-    raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ SB3's ``SAC.predict(o, deterministic=True)`` computes (``stable_baselines3.sac.p
 float32, so the two differ by its rounding (up to 1.5e-6 on the shipped models). The
 ``.npz`` also records what the numbers mean (observation bounds, action bounds,
 ``LEARNED_ACTION_SCALE``) and a format version; ``load`` refuses a file that does not mean
-what this code's planner means.
+what this code's planner means. ``training.actor_export`` makes one from an SB3 model.
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 
 FORMAT_VERSION = 1
 ACTIVATIONS = {"relu": lambda z: np.maximum(z, 0.0), "tanh": np.tanh}
-_TORCH_ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}  # torch.nn class name → σ
 
 
 def _check(condition: bool, message: str) -> None:
@@ -224,42 +223,3 @@ def _scalar(arrays: Mapping[str, np.ndarray], key: str, kinds: str, what: str):
         f"{key} must be a single {what}, got {value.dtype} of shape {value.shape}",
     )
     return value.item()
-
-
-def export_actor(model) -> NumpyActor:
-    """The deterministic actor of an SB3 ``SAC`` model (this function imports torch).
-
-    Raises:
-        InvalidModelError: for an actor that the formula above does not describe (gSDE, a
-            features extractor other than flatten, an activation other than ReLU or tanh)
-            or one that does not fit the planner.
-    """
-    from stable_baselines3.common.torch_layers import FlattenExtractor
-    from torch import nn
-
-    actor = model.policy.actor
-    modules = list(actor.latent_pi)
-    linears, activations = modules[0::2], modules[1::2]
-    _check(
-        not actor.use_sde
-        and type(actor.features_extractor) is FlattenExtractor
-        and actor.activation_fn.__name__ in _TORCH_ACTIVATIONS
-        and len(linears) == len(activations)
-        and all(isinstance(m, nn.Linear) and m.bias is not None for m in linears)
-        and all(type(m) is actor.activation_fn for m in activations),
-        "only a flatten → MLP (ReLU or tanh) → tanh actor without gSDE can be exported",
-    )
-
-    def numpy(tensor) -> np.ndarray:
-        return tensor.detach().cpu().numpy().copy()
-
-    return NumpyActor(
-        hidden_layers=tuple((numpy(m.weight), numpy(m.bias)) for m in linears),
-        activation=_TORCH_ACTIVATIONS[actor.activation_fn.__name__],
-        mu_weight=numpy(actor.mu.weight),
-        mu_bias=numpy(actor.mu.bias),
-        action_low=model.action_space.low.copy(),
-        action_high=model.action_space.high.copy(),
-        observation_low=model.observation_space.low.copy(),
-        observation_high=model.observation_space.high.copy(),
-    )

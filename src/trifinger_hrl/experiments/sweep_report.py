@@ -26,14 +26,15 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl.atomic import write_text_atomic
-from trifinger_hrl.evaluation.evaluate import DYNAMICS
-from trifinger_hrl.evaluation.sweep_plan import SweepPlan
-from trifinger_hrl.evaluation.sweep_records import (
+from trifinger_hrl.evaluation.dynamics import DYNAMICS
+from trifinger_hrl.experiments.sweep_plan import SweepPlan
+from trifinger_hrl.experiments.sweep_records import (
     TrialRecord,
     read_plan,
     read_records,
     trial_name,
 )
+from trifinger_hrl.plots.sweep import plot_sweep
 
 BOOTSTRAP_ROUNDS = 10_000
 #: the paired comparisons of the table, (variant, against)
@@ -254,33 +255,4 @@ def write_report(report: SweepReport, out_dir: Path) -> None:
     write_text_atomic(out_dir / "sweep.json", json.dumps(asdict(report), indent=1) + "\n")
     write_text_atomic(out_dir / "sweep.md", sweep_markdown(report))
     if report.rows:
-        plot_sweep(report, out_dir / "sweep.png")
-
-
-def plot_sweep(report: SweepReport, path: Path) -> Path:
-    """Per dynamics: each training seed's mean (dots) and the pooled mean with its
-    interval (bar), per variant."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(DYNAMICS), figsize=(5 * len(DYNAMICS), 4), sharey=True)
-    for ax, dynamics in zip(axes, DYNAMICS, strict=True):
-        rows = [r for r in report.rows if r.dynamics == dynamics]
-        for x, row in enumerate(rows):
-            p = row.pooled
-            ax.bar(x, p.mean, color="tab:blue", alpha=0.35)
-            ax.errorbar(x, p.mean, yerr=[[p.mean - p.low], [p.high - p.mean]], color="k",
-                        capsize=6)  # fmt: skip
-            means = [m.mean for m in row.seed_means.values()]
-            ax.plot([x] * len(means), means, "o", color="k")
-        ax.set_xticks(range(len(rows)), [r.variant for r in rows])
-        ax.set_title(f"{dynamics} dynamics")
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].set_ylabel("official score (higher is better)")
-    fig.suptitle("pooled mean with 95 % bootstrap interval; dots: one per training seed")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+        plot_sweep(report, DYNAMICS, out_dir / "sweep.png")

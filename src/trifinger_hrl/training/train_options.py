@@ -137,7 +137,7 @@ class TrainOptions:
 
     def env_config(self):
         """The ``PlannerEnvConfig`` of the training episodes."""
-        from trifinger_hrl.planner.env import PlannerEnvConfig
+        from trifinger_hrl.training.env import PlannerEnvConfig
 
         dynamics = RANDOMIZATIONS[self.dr_ranges] if self.dr else None
         return PlannerEnvConfig(

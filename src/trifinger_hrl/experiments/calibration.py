@@ -26,6 +26,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.platform.factory import SIMULATORS, make_platform
+from trifinger_hrl.plots.calibration import plot_calibration
 
 HOLD_TARGET_RAD = np.array(robot.JOINT_POS_DEFAULT_RAD)
 STEP_RAD = np.array([0.3, 0.3, -0.3] * robot.N_FINGERS)
@@ -312,11 +313,6 @@ def settings_markdown() -> str:
 
 def write_calibration(calibration: Calibration, out_dir: str | Path) -> list[Path]:
     """``calibration.md``, ``calibration.json`` and ``calibration.png`` in ``out_dir``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md = out / "calibration.md"
@@ -332,33 +328,5 @@ def write_calibration(calibration: Calibration, out_dir: str | Path) -> list[Pat
         for r in calibration.rows
     ]
     js.write_text(json.dumps(rows, indent=2, allow_nan=False) + "\n")
-    fig, (ax_step, ax_carry) = plt.subplots(1, 2, figsize=(11, 4))
-    styles = {"pybullet": dict(color="C0"), "mujoco": dict(color="C1", linestyle="--")}
-    for name, response in calibration.step_response_rad.items():
-        t_ms = np.arange(len(response))
-        for joint in range(3):
-            ax_step.plot(
-                t_ms,
-                response[:, joint] - HOLD_TARGET_RAD[joint],
-                label=f"{name}" if joint == 0 else None,
-                **styles[name],
-            )
-    ax_step.set(
-        title="PD step of finger 0 (upper, middle, lower joint)",
-        xlabel="time after the step [ms]",
-        ylabel="joint angle − start [rad]",
-    )
-    ax_step.legend()
-    for name, z_mm in calibration.carry_cube_z_mm.items():
-        ax_carry.plot(np.arange(len(z_mm)) / 1000, z_mm, label=name, **styles[name])
-    ax_carry.set(
-        title="heuristic policy, trajectory seed 0",
-        xlabel="time [s]",
-        ylabel="cube height (camera) [mm]",
-    )
-    ax_carry.legend()
-    fig.tight_layout()
-    png = out / "calibration.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    png = plot_calibration(calibration, out / "calibration.png", HOLD_TARGET_RAD)
     return [md, js, png]

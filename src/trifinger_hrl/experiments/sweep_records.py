@@ -25,7 +25,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from trifinger_hrl.atomic import write_text_atomic
-from trifinger_hrl.evaluation.sweep_plan import SweepError, SweepPlan
+from trifinger_hrl.evaluation.dynamics import DYNAMICS
+from trifinger_hrl.experiments.sweep_plan import SweepError, SweepPlan
 
 RECORD_FORMAT = 1
 PLAN_FILE = "plan.json"
@@ -176,8 +177,6 @@ def read_record(folder: Path, plan: SweepPlan) -> TrialRecord:
 
 
 def _check_record(record: TrialRecord, folder: Path, plan: SweepPlan) -> None:
-    from trifinger_hrl.evaluation.evaluate import DYNAMICS
-
     if record.name != folder.name:
         raise ValueError(f"it is the record of {record.name}")
     if record.plan != plan_fields(plan):

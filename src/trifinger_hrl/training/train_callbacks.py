@@ -12,7 +12,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm import tqdm
 
-from trifinger_hrl.planner.training_log import EpisodeSummary, TrainingLog
+from trifinger_hrl.training.training_log import EpisodeSummary, TrainingLog
 
 
 class TrainingProgress(BaseCallback):

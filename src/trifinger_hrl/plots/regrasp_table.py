@@ -3,7 +3,8 @@
 For each table position, the heaviest cube [g] its strongest candidate holds
 statically, ``max_c capacity_kg[i, j, k, c]``, at the weakest and at the strongest of
 the 13 reduced yaws; coloured by which of the robustness map's cubes it can hold, as
-in ``capacity_map``'s views. × marks positions where no candidate reaches at any yaw.
+in ``capacity_map``'s views (``plots.capacity``). × marks positions where no candidate
+reaches at any yaw.
 """
 
 from __future__ import annotations
@@ -13,22 +14,26 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.evaluation.capacity_map import colour_bar_of_bands, mass_bands
-from trifinger_hrl.planner.regrasp_table import RegraspGrid, RegraspTable
+from trifinger_hrl.planner.regrasp_table import RegraspTable
+from trifinger_hrl.plots.capacity import colour_bar_of_bands, mass_bands
+from trifinger_hrl.plots.figure import pyplot, save
+from trifinger_hrl.training.regrasp_table import RegraspGrid
 
 
-def plot_regrasp_table(table: RegraspTable, path: Path, grid: RegraspGrid | None = None) -> Path:
-    """Write the two top views (module docstring) to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot_regrasp_table(
+    table: RegraspTable,
+    path: Path,
+    mass_scales: tuple[float, ...],
+    grid: RegraspGrid | None = None,
+) -> Path:
+    """Write the two top views (module docstring) to ``path``; ``mass_scales``: the
+    colour bands' cubes (``diagnostics.capacity_map.MASS_SCALES``)."""
+    plt = pyplot()
     columns = (grid or RegraspGrid()).columns()
     xy = np.array([(table.x_m[i], table.y_m[j]) for i, j in columns])
     strongest = table.strongest_kg()
     strongest_g = 1000 * np.array([strongest[i, j] for i, j in columns])
-    needed_g, colours, norm = mass_bands()
+    needed_g, colours, norm = mass_bands(mass_scales)
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.8), squeeze=False)
     image = None
     for ax, (title, per_yaw) in zip(
@@ -48,13 +53,10 @@ def plot_regrasp_table(table: RegraspTable, path: Path, grid: RegraspGrid | None
         ax.set_aspect("equal")
         ax.set_title(title, fontsize=9)
         ax.tick_params(labelsize=7)
-    colour_bar_of_bands(fig, image, axes, needed_g)
+    colour_bar_of_bands(fig, image, axes, needed_g, mass_scales)
     fig.suptitle(
         f"Re-grasp table: strongest of {len(table.candidate_actions)} candidates, "
         f"μ {table.friction_coefficient:g}, cube on the table (x, y [m])",
         fontsize=10,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=90, make_folder=True)

@@ -4,24 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from trifinger_hrl.control.quintic import quintic_scaling  # noqa: E402
-from trifinger_hrl.planner.contact_space import (  # noqa: E402
-    HALF_WIDTH_M,
-    USABLE_FRACTION,
-    contacts_from_action,
-)
+from trifinger_hrl.control.quintic import quintic_scaling
+from trifinger_hrl.planner.contact_space import HALF_WIDTH_M, USABLE_FRACTION, contacts_from_action
+from trifinger_hrl.plots.figure import pyplot, save
 
 FINGER_COLOURS = ("tab:red", "tab:green", "tab:blue")
 
 
 def plot_quintic(path: str | Path, distance_m: float = 0.1, duration_s: float = 1.0) -> Path:
     """Position, velocity and acceleration of a quintic move of ``distance_m``."""
+    plt = pyplot()
     times = np.linspace(0.0, duration_s, 400)
     values = np.array(quintic_scaling(times, duration_s)).T * distance_m
     fig, axes = plt.subplots(1, 3, figsize=(11, 3))
@@ -33,13 +27,12 @@ def plot_quintic(path: str | Path, distance_m: float = 0.1, duration_s: float = 
         ax.grid(alpha=0.3)
     fig.suptitle(f"quintic move: {distance_m} m in {duration_s} s")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return Path(path)
+    return save(fig, path, dpi=90)
 
 
 def plot_contacts(path: str | Path, action: np.ndarray | None = None, yaw_rad: float = 0.0) -> Path:
     """Unrolled side faces with the usable area, and the contacts on a 3-D cube."""
+    plt = pyplot()
     action = np.zeros(6) if action is None else np.asarray(action)
     contacts = contacts_from_action(action, yaw_rad)
     width = 2 * HALF_WIDTH_M
@@ -91,6 +84,4 @@ def plot_contacts(path: str | Path, action: np.ndarray | None = None, yaw_rad: f
     cube.set_box_aspect((1, 1, 1))
     cube.set_title("contacts and pushing directions (cube frame)")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return Path(path)
+    return save(fig, path, dpi=90)

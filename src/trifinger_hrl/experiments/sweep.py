@@ -27,10 +27,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, seeded_trajectories
+from trifinger_hrl.evaluation.dynamics import DYNAMICS
+from trifinger_hrl.evaluation.evaluate import evaluate, seeded_trajectories
 from trifinger_hrl.evaluation.report import finished_episodes
-from trifinger_hrl.evaluation.sweep_plan import VARIANTS, SweepError, SweepPlan
-from trifinger_hrl.evaluation.sweep_records import (
+from trifinger_hrl.experiments.sweep_plan import VARIANTS, SweepError, SweepPlan
+from trifinger_hrl.experiments.sweep_records import (
     PLAN_FILE,
     EvaluationRecord,
     TrialRecord,
@@ -42,7 +43,7 @@ from trifinger_hrl.evaluation.sweep_records import (
     trial_name,
     write_record,
 )
-from trifinger_hrl.evaluation.sweep_report import SweepReport, build_report, write_report
+from trifinger_hrl.experiments.sweep_report import SweepReport, build_report, write_report
 from trifinger_hrl.parallel import local_workers, run_tasks
 from trifinger_hrl.provenance import code_commit
 
@@ -115,9 +116,9 @@ def _train(plan: SweepPlan, variant: str, seed: int | None, work: Path):
     spec = VARIANTS[variant]
     if spec.dr is None:
         return None, 0.0, None
-    from trifinger_hrl.planner.train import train
-    from trifinger_hrl.planner.train_options import TrainOptions
     from trifinger_hrl.platform.randomized import RANDOMIZATIONS
+    from trifinger_hrl.training.train import train
+    from trifinger_hrl.training.train_options import TrainOptions
 
     run = work / "train"
     state_file = run / "checkpoint" / "state.json"

@@ -67,6 +67,18 @@ def append_csv(path: Path, row: dict) -> None:
         writer.writerow(row)
 
 
+def read_training_log(path: Path) -> dict[str, np.ndarray]:
+    """A training log (``episodes.csv``, ``evaluations.csv``): one array per column."""
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
+
+
+def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean of each run of ``window`` consecutive values (len(values) − window + 1 of them)."""
+    return np.convolve(values, np.ones(window) / window, mode="valid")
+
+
 class TrainingLog:
     """The CSV logs and the best model of the run in ``out``."""
 

@@ -1,37 +1,25 @@
-"""``OUT/training_curve.png`` of a ``train`` run: score and drops against training episodes.
+"""Training curves: ``OUT/training_curve.png`` of a ``train`` run, and the ablation's
+``training_curves.png`` of the shipped models.
 
-Left: the official score of every training episode (dots), its moving mean, and the
-periodic evaluations (the deterministic planner on the evaluation seeds). Right: drops
-per training episode, moving mean (runs whose ``episodes.csv`` has a ``drops`` column).
+``plot_training_run``: left, the official score of every training episode (dots), its
+moving mean, and the periodic evaluations (the deterministic planner on the evaluation
+seeds); right, drops per training episode, moving mean (runs whose ``episodes.csv`` has a
+``drops`` column).
 """
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
-
-def read_training_log(path: Path) -> dict[str, np.ndarray]:
-    """A training log (``episodes.csv``, ``evaluations.csv``): one array per column."""
-    with path.open() as handle:
-        rows = list(csv.DictReader(handle))
-    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
-
-
-def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
-    """Mean of each run of ``window`` consecutive values (len(values) − window + 1 of them)."""
-    return np.convolve(values, np.ones(window) / window, mode="valid")
+from trifinger_hrl.plots.figure import pyplot, save
+from trifinger_hrl.training.training_log import moving_mean, read_training_log
 
 
 def plot_training_run(run_dir: Path, path: Path | None = None, window: int = 50) -> Path:
     """Plot the run in ``run_dir`` (its ``episodes.csv`` and ``evaluations.csv``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     run_dir = Path(run_dir)
     path = path or run_dir / "training_curve.png"
     episodes = read_training_log(run_dir / "episodes.csv")
@@ -71,6 +59,34 @@ def plot_training_run(run_dir: Path, path: Path | None = None, window: int = 50)
         drops.grid(alpha=0.3)
     fig.suptitle(f"training run {run_dir.name}")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=110)
+
+
+def plot_training_curves(logs: dict[str, Path], path: Path) -> Path:
+    """Paper reward and official score of each training episode, with a moving mean
+    over a twentieth of the run (at least 5 episodes). The x axis counts episodes:
+    a batched run's episodes share their round's step count."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for label, log_path in logs.items():
+        log = read_training_log(log_path)
+        episode = log["episode"]
+        window = max(5, len(episode) // 20)
+        for ax, key in zip(axes, ("paper_reward", "official_score"), strict=True):
+            values = log[key]
+            dots = ax.plot(episode, values, ".", alpha=0.25)[0]
+            if len(values) >= window:
+                ax.plot(
+                    episode[window - 1 :],
+                    moving_mean(values, window),
+                    color=dots.get_color(),
+                    label=f"{label} (mean of {window})",
+                )
+    axes[0].set_title("paper reward per training episode")
+    axes[1].set_title("official score per training episode")
+    for ax in axes:
+        ax.set_xlabel("training episode")
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    return save(fig, path, dpi=110)

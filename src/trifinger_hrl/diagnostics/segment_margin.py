@@ -24,7 +24,7 @@ import numpy as np
 from trifinger_hrl.control.grasp_capacity import contacts_capacity
 from trifinger_hrl.control.kinematics import TriFingerKinematics
 from trifinger_hrl.errors import TrifingerHrlError
-from trifinger_hrl.evaluation.rollout import DYNAMICS, episode_dynamics
+from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
 from trifinger_hrl.platform.randomized import cube_mass_and_mu
 

@@ -23,12 +23,15 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
-from trifinger_hrl.evaluation.evaluate import DYNAMICS, evaluate, replay_applies
+from trifinger_hrl.evaluation.dynamics import DYNAMICS
+from trifinger_hrl.evaluation.evaluate import evaluate, replay_applies
 from trifinger_hrl.evaluation.report import Summary, finished_episodes
-from trifinger_hrl.evaluation.training_curve import moving_mean, read_training_log
 from trifinger_hrl.parallel import local_workers, shared_session
 from trifinger_hrl.planner.policies import resolve_policy_name
+from trifinger_hrl.plots.ablation import plot_ablation
+from trifinger_hrl.plots.training_curve import plot_training_curves
 from trifinger_hrl.task import Trajectory
+from trifinger_hrl.training.training_log import read_training_log
 
 
 @dataclass(frozen=True)
@@ -156,85 +159,9 @@ def write_ablation(rows: list[AblationRow], variants: list[Variant], out_dir: Pa
         out_dir / "ablation.json", json.dumps([asdict(r) for r in rows], indent=2) + "\n"
     )
     write_text_atomic(out_dir / "ablation.md", ablation_markdown(rows))
-    plot_ablation(rows, out_dir / "ablation.png")
+    plot_ablation(rows, DYNAMICS, out_dir / "ablation.png")
     logs = {
         v.label: v.training_log for v in variants if v.training_log and v.training_log.is_file()
     }
     if logs:
         plot_training_curves(logs, out_dir / "training_curves.png")
-
-
-def plot_ablation(rows: list[AblationRow], path: Path) -> Path:
-    """The paper's bar chart: paper reward and official score per variant, mean ± std."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    variants = list(dict.fromkeys(r.variant for r in rows))
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    width = 0.38
-    x = np.arange(len(variants))
-    for ax, metric, title in (
-        (axes[0], "paper_reward", "paper reward per episode (max 120)"),
-        (axes[1], "score", "official score (higher is better)"),
-    ):
-        for j, dynamics in enumerate(DYNAMICS):
-            stats = [
-                getattr(next(r for r in rows if r.variant == v and r.dynamics == dynamics), metric)
-                for v in variants
-            ]
-            ax.bar(
-                x + (j - 0.5) * width,
-                [s.mean for s in stats],
-                width,
-                yerr=[s.std for s in stats],
-                capsize=4,
-                label=dynamics,
-            )
-        ax.set_xticks(x, variants)
-        ax.set_title(title)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].legend()
-    n = rows[0].score.n
-    fig.suptitle(f"Ablation on {n} official trajectories (error bars: std over episodes)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_training_curves(logs: dict[str, Path], path: Path) -> Path:
-    """Paper reward and official score of each training episode, with a moving mean
-    over a twentieth of the run (at least 5 episodes). The x axis counts episodes:
-    a batched run's episodes share their round's step count."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for label, log_path in logs.items():
-        log = read_training_log(log_path)
-        episode = log["episode"]
-        window = max(5, len(episode) // 20)
-        for ax, key in zip(axes, ("paper_reward", "official_score"), strict=True):
-            values = log[key]
-            dots = ax.plot(episode, values, ".", alpha=0.25)[0]
-            if len(values) >= window:
-                ax.plot(
-                    episode[window - 1 :],
-                    moving_mean(values, window),
-                    color=dots.get_color(),
-                    label=f"{label} (mean of {window})",
-                )
-    axes[0].set_title("paper reward per training episode")
-    axes[1].set_title("official score per training episode")
-    for ax in axes:
-        ax.set_xlabel("training episode")
-        ax.grid(alpha=0.3)
-    axes[0].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

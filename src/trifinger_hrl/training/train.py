@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl.atomic import atomic_path, write_text_atomic
-from trifinger_hrl.planner.env import HighLevelEnv, PlannerEnvConfig
-from trifinger_hrl.planner.numpy_actor import export_actor
-from trifinger_hrl.planner.train_options import TrainingError, TrainOptions
-from trifinger_hrl.planner.training_log import TrainingLog
+from trifinger_hrl.training.actor_export import export_actor
+from trifinger_hrl.training.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.training.train_options import TrainingError, TrainOptions
+from trifinger_hrl.training.training_log import TrainingLog
 
 
 def _write_json_atomic(path: Path, data: dict) -> None:
@@ -180,7 +180,7 @@ def start_at_tp(model, std: float) -> None:
 
 def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, SAC, configure):
     """``--backend mujoco``: rounds of lockstep episodes (``batch_train``)."""
-    from trifinger_hrl.planner.batch_train import train_batched
+    from trifinger_hrl.training.batch_train import train_batched
 
     state.setdefault("steps", 0)
     state.setdefault("rounds", 0)
@@ -206,7 +206,7 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
         from stable_baselines3.common.logger import configure
         from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from trifinger_hrl.planner.train_callbacks import TrainingProgress
+    from trifinger_hrl.training.train_callbacks import TrainingProgress
 
     torch.set_num_threads(1)  # tiny networks: threads only fight the simulator for cores
     out = options.out

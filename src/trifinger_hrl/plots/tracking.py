@@ -4,19 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from trifinger_hrl.runtime.results import EpisodeTrace  # noqa: E402
+from trifinger_hrl.plots.figure import pyplot, save
+from trifinger_hrl.runtime.results import EpisodeTrace
 
 _EVERY = 10  # plot every 10th step: 12 000 points per curve is plenty
 
 
 def plot_tracking(trace: EpisodeTrace, path: str | Path, title: str = "") -> Path:
     """Write a 4-row PNG: x, y, z of goal and cube [m] over time [s], then the cost."""
-    path = Path(path)
+    plt = pyplot()
     time_s = trace.time_s[::_EVERY]
     fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     for axis, (ax, name) in enumerate(zip(axes[:3], "xyz", strict=True)):
@@ -32,7 +28,4 @@ def plot_tracking(trace: EpisodeTrace, path: str | Path, title: str = "") -> Pat
     score = -trace.cost.sum()
     fig.suptitle(f"{title}  score {score:.0f}".strip())
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=90, make_folder=True)

@@ -30,8 +30,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.evaluation.recovery import CARRY, RELEASE
-from trifinger_hrl.evaluation.rollout import episode_dynamics
+from trifinger_hrl.evaluation.dynamics import episode_dynamics
 from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.mujoco_batch import (
@@ -41,6 +40,7 @@ from trifinger_hrl.platform.mujoco_batch import (
 )
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop, Tick
+from trifinger_hrl.skills.grasp_and_carry import Phase
 from trifinger_hrl.task import sample_trajectory
 
 TOUCH_N = 0.1  # a fingertip reading less than this is out of touch [N]
@@ -137,10 +137,10 @@ def carries_from_phases(phase_changes, end_s: float) -> tuple[tuple[float, float
     (``phase_changes_of``; a drop is a release, as in ``recovery``)."""
     carries, start = [], None
     for time_s, phase in phase_changes:
-        if phase == CARRY:
+        if phase == Phase.CARRY.value:
             start = time_s
         elif start is not None:
-            carries.append((start, time_s, phase == RELEASE))
+            carries.append((start, time_s, phase == Phase.RELEASE.value))
             start = None
     if start is not None:
         carries.append((start, end_s, False))

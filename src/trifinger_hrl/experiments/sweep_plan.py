@@ -2,7 +2,7 @@
 the command's flags.
 
 Kept apart from ``sweep`` so that the CLI can build its parser without importing the
-simulators (as ``planner.train_options`` is for ``train``).
+simulators (as ``training.train_options`` is for ``train``).
 """
 
 from __future__ import annotations

@@ -42,15 +42,16 @@ from tqdm import tqdm
 
 from trifinger_hrl.atomic import atomic_path
 from trifinger_hrl.parallel import ActorGroup, actor_group
-from trifinger_hrl.planner.batch_collect import (
+from trifinger_hrl.planner.numpy_actor import NumpyActor
+from trifinger_hrl.training.actor_export import export_actor
+from trifinger_hrl.training.batch_collect import (
     EpisodeDraw,
     GaussianActor,
     RoundPlan,
     RoundWorker,
     Segment,
 )
-from trifinger_hrl.planner.numpy_actor import NumpyActor, export_actor
-from trifinger_hrl.planner.train_options import TrainOptions
+from trifinger_hrl.training.train_options import TrainOptions
 
 #: simulated ticks between two hand-overs (one goal period of the official task)
 SYNC_TICKS = 10_000

@@ -5,7 +5,7 @@ friction coefficients, ``control.grasp_capacity.holdable_mass`` gives the heavie
 cube the torque limits allow at the planner's contacts: the heuristic's face centres
 (action 0) and, with ``search > 0``, the best of those and ``search`` random planner
 actions (a sampled upper bound over the contact space). ``trifinger-hrl capacity``
-writes the table and the top views.
+writes the table and the top views (``plots.capacity``).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.control.grasp_capacity import contacts_capacity
 from trifinger_hrl.control.kinematics import TriFingerKinematics
 from trifinger_hrl.planner.contact_space import ACTION_DIM, contacts_from_action
+from trifinger_hrl.plots.capacity import plot_capacity
 
 #: tip–cube μ: nominal (cube 1.0 × tip 0.5 in both simulators), cube friction ×0.75, ×0.5
 FRICTION_COEFFICIENTS = (0.5, 0.375, 0.25)
@@ -156,66 +157,6 @@ def write_capacity(rows: list[CapacityRow], out_dir: Path) -> list[Path]:
     written = [out_dir / "capacity.md", out_dir / "capacity.json"]
     for index, label in enumerate(dict.fromkeys(r.contacts for r in rows)):
         path = out_dir / ("capacity.png" if index == 0 else "capacity_best.png")
-        written.append(plot_capacity([r for r in rows if r.contacts == label], path, label))
+        chosen = [r for r in rows if r.contacts == label]
+        written.append(plot_capacity(chosen, path, label, cube_positions, MASS_SCALES))
     return written
-
-
-def mass_bands():
-    """Colour bands of holdable mass [g]: what each cube of the robustness map needs
-    (×1, ×1.4, ×1.8 of 94 g). Returns (the bands' lower edges [g], colormap, norm)."""
-    import matplotlib
-
-    needed_g = [1000 * scale * robot.CUBE_MASS_KG for scale in MASS_SCALES]
-    colours = matplotlib.colors.ListedColormap(["#d7301f", "#fc8d59", "#fee08b", "#91cf60"])
-    norm = matplotlib.colors.BoundaryNorm([0.0, *needed_g, 1000.0], colours.N)
-    return needed_g, colours, norm
-
-
-def colour_bar_of_bands(fig, image, axes, needed_g) -> None:
-    """A colour bar whose ticks name the map's cubes."""
-    bar = fig.colorbar(image, ax=axes, shrink=0.6, ticks=needed_g)
-    labels = [f"{g:.0f} g (×{s:g})" for g, s in zip(needed_g, MASS_SCALES, strict=True)]
-    bar.ax.set_yticklabels(labels)
-    bar.set_label("holdable mass; the ticks: the map's cubes")
-
-
-def plot_capacity(rows: list[CapacityRow], path: Path, label: str) -> Path:
-    """Top views, one per friction coefficient (columns) and height (rows), of the
-    holdable mass [g] at each cube position, coloured by which of the map's cubes
-    (×1, ×1.4, ×1.8) it can hold; × marks positions out of reach."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    mus = list(dict.fromkeys(r.friction_coefficient for r in rows))
-    heights = list(dict.fromkeys(r.height_m for r in rows))
-    fig, axes = plt.subplots(
-        len(heights), len(mus), figsize=(3.2 * len(mus), 3.0 * len(heights)), squeeze=False
-    )
-    needed_g, colours, norm = mass_bands()
-    image = None
-    for row in rows:
-        ax = axes[heights.index(row.height_m), mus.index(row.friction_coefficient)]
-        xy = np.array(cube_positions(row.height_m))[:, :2]
-        masses = np.array(row.masses_g)
-        reached = np.isfinite(masses)
-        image = ax.scatter(
-            xy[reached, 0], xy[reached, 1], c=masses[reached], cmap=colours, norm=norm,
-            s=170, edgecolors="k", linewidths=0.5,
-        )  # fmt: skip
-        for (x, y), mass in zip(xy[reached], masses[reached], strict=True):
-            ax.annotate(f"{mass:.0f}", (x, y), ha="center", va="center", fontsize=6)
-        ax.scatter(xy[~reached, 0], xy[~reached, 1], marker="x", c="0.5", s=40)
-        ax.add_patch(plt.Circle((0, 0), robot.ARENA_RADIUS_M, fill=False, color="0.6"))
-        ax.set_xlim(-0.2, 0.2)
-        ax.set_ylim(-0.2, 0.2)
-        ax.set_aspect("equal")
-        ax.set_title(f"μ {row.friction_coefficient:g}, z {1000 * row.height_m:.1f} mm", fontsize=9)
-        ax.tick_params(labelsize=7)
-    colour_bar_of_bands(fig, image, axes, needed_g)
-    fig.suptitle(f"Heaviest cube the torque limits allow, contacts: {label} (x, y [m])")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path

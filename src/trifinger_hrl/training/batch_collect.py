@@ -28,16 +28,16 @@ import numpy as np
 
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.planner.contact_space import ACTION_DIM
-from trifinger_hrl.planner.env import PlannerEnvConfig, draw_episode
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM
-from trifinger_hrl.planner.training_log import EpisodeSummary
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import cube_mass_and_mu
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.task import Trajectory, paper_reward
+from trifinger_hrl.training.env import PlannerEnvConfig, draw_episode
+from trifinger_hrl.training.training_log import EpisodeSummary
 
 #: SB3's clamp of the actor's log standard deviation (``stable_baselines3.sac.policies``)
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0

@@ -1,0 +1,2 @@
+"""Multi-run experiments: the ablation, the robustness map, the sweep, the MuJoCo
+calibration and the benchmarks."""
