@@ -118,10 +118,10 @@ def _round(n_steps: int, train, evaluate=(), actor=None) -> tuple[RoundRunner, l
     runner = RoundRunner(config, plan, ClosedFormKinematics())
     segments = runner.segments(10_000)
     segment = next(segments)
-    exchanged = [(runner.loop.k, segment)]  # the tick of each hand-over
+    exchanged = [(runner.process.loop.k, segment)]  # the tick of each hand-over
     while not segment.final:
         segment = segments.send(actor)
-        exchanged.append((runner.loop.k, segment))
+        exchanged.append((runner.process.loop.k, segment))
     return runner, exchanged
 
 
@@ -132,7 +132,7 @@ def test_a_rounds_transitions_tile_each_episode():
     assert [k for k, _ in segments] == [10_000, 20_000, 30_000, 31_000]
     final = segments[-1][1]
     assert final.final and not any(s.final for _, s in segments[:-1])
-    results = runner.loop.results()
+    results = runner.process.loop.results()
     for i in range(2):
         rows = [
             (s.transitions, j)

@@ -41,7 +41,7 @@ def test_step_reports_named_terms_and_the_official_cost():
     assert set(terms) == {"tracking", "drop"}
     assert reward == pytest.approx(sum(terms.values()))
     assert terms["drop"] == -2.0 * info["drops"]
-    trace = env._loop.results()[0].trace
+    trace = env._process.loop.results()[0].trace
     assert terms["tracking"] == pytest.approx(
         paper_reward(trace.goal_world_m[:3000], trace.cube_pos_world_m[:3000])
     )
@@ -60,9 +60,9 @@ def test_steps_end_at_goal_switches():
     done = False
     while not done:
         _, _, done, _, info = env.step(np.zeros(ACTION_DIM))
-        ends.append(env._loop.k)
+        ends.append(env._process.loop.k)
         if info["drops"] == 0:
-            assert env._loop.k in (30_000, 40_000, 42_000)
+            assert env._process.loop.k in (30_000, 40_000, 42_000)
     assert ends[-1] == 42_000 and 30_000 in ends and 40_000 in ends
 
 

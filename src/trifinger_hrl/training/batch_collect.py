@@ -1,19 +1,13 @@
 """One worker of batched SAC training: planner decisions of N lockstep MuJoCo episodes.
 
-A *round* is one ``BatchLoop`` of official episodes on a ``BatchedMujocoPlatform`` with
-``ClosedFormKinematics``, as ``rollout`` runs them. A decision is due when an
-episode starts, its goal changes or its cube is dropped (``ContactPlannerPolicy``);
-the loop stops after the tick that makes one due, as ``HighLevelEnv`` stops, and the
-due episodes get their actions together. Each decision becomes one transition of
-``HighLevelEnv``'s MDP:
-
-    (o_j, a_j, r_j, o_{j+1}, done),  r_j = Σ_{ticks of j} 0.001·exp(−300‖p_goal − p_cube‖²)
-                                         − drop_penalty · (drops during j)
-
-with ``done`` at the episode's end. Every ``sync_ticks`` ticks (and at the end) the
-worker hands the transitions closed so far to the trainer and waits for the actor it is
-to sample from next, so the actor that acts is never more than ``sync_ticks`` of
-simulated time behind the learner.
+A *round* is one ``decisions.DecisionProcess`` of official episodes on a
+``BatchedMujocoPlatform`` with ``ClosedFormKinematics``, as ``rollout`` runs them: the
+MDP ``HighLevelEnv`` runs with one episode. The due episodes get their actions
+together. Each decision becomes one transition ``(o_j, a_j, r_j, o_{j+1}, done)``, with
+the process's reward ``r_j`` and ``done`` at the episode's end. Every ``sync_ticks``
+ticks (and at the end) the worker hands the transitions closed so far to the trainer
+and waits for the actor it is to sample from next, so the actor that acts is never more
+than ``sync_ticks`` of simulated time behind the learner.
 
 Rows ``0 … n_train − 1`` are training episodes (actions sampled from SAC's squashed
 Gaussian, or uniform before learning starts); the rows after them are evaluation
@@ -33,10 +27,9 @@ from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import cube_mass_and_mu
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.runtime.batch import BatchLoop
-from trifinger_hrl.task import Trajectory, paper_reward
-from trifinger_hrl.training.env import PlannerEnvConfig, draw_episode
+from trifinger_hrl.training.decisions import DecisionProcess
+from trifinger_hrl.training.env import EpisodeDraw, PlannerEnvConfig
+from trifinger_hrl.training.planner_evaluation import evaluate_planner
 from trifinger_hrl.training.training_log import EpisodeSummary
 
 #: SB3's clamp of the actor's log standard deviation (``stable_baselines3.sac.policies``)
@@ -59,16 +52,6 @@ class GaussianActor:
         mu = h @ self.mean.mu_weight.T + self.mean.mu_bias
         log_std = np.clip(h @ self.log_std_weight.T + self.log_std_bias, LOG_STD_MIN, LOG_STD_MAX)
         return np.tanh(mu + np.exp(log_std) * rng.standard_normal(mu.shape))
-
-
-@dataclass(frozen=True)
-class EpisodeDraw:
-    """Which episode a row runs: the seed of ``draw_episode``'s generator."""
-
-    seed: tuple[int, ...]  # entropy of ``np.random.default_rng``
-
-    def draw(self, config: PlannerEnvConfig) -> tuple[Trajectory, object]:
-        return draw_episode(np.random.default_rng(list(self.seed)), config.dynamics)
 
 
 @dataclass(frozen=True)
@@ -120,21 +103,17 @@ class RoundRunner:
         self.n_train, n = len(plan.train), len(draws)
         self.policy = ContactPlannerPolicy(None, config.skill, n=n, kinematics=kinematics)
         self.dynamics = [dynamics for _, dynamics in draws]
-        self.platform = BatchedMujocoPlatform(self.dynamics)
-        self.loop = BatchLoop(
+        self.process = DecisionProcess(
             self.policy,
             trajectories,
-            self.platform,
+            BatchedMujocoPlatform(self.dynamics),
             config.n_steps,
-            safety_config=SIMULATION_SAFETY,
+            config.drop_penalty,
         )
         self.actor = plan.actor
         self.rng = np.random.default_rng(list(plan.noise_seed))
-        self.trajectories = trajectories
         self.pending_obs = np.zeros((self.n_train, OBS_DIM), np.float32)
         self.pending_action = np.zeros((self.n_train, ACTION_DIM), np.float32)
-        self.pending_k = np.full(self.n_train, -1)  # tick the pending decision was made
-        self.pending_drops = np.zeros(self.n_train, dtype=int)
         self.tracking_sum = np.zeros(self.n_train)
         self.return_sum = np.zeros(self.n_train)
         self.closed = Transitions()
@@ -142,34 +121,27 @@ class RoundRunner:
     def segments(self, sync_ticks: int):
         """The whole round, as a generator: it yields the segment of each hand-over and
         receives (``send``) the actor to sample from next; the last segment is final."""
-        loop, policy = self.loop, self.policy
-        self._choose(self._close_due(self.platform.camera_observation(0)))
+        process, loop = self.process, self.process.loop
+        self._choose(self._close_due())
         while True:
-            next_sync = (loop.k // sync_ticks + 1) * sync_ticks
-            loop.run(stop_k=next_sync, stop_after_tick=lambda: policy.decisions_due.any())
-            if loop.done:
+            process.run_to_decision(stop_k=(loop.k // sync_ticks + 1) * sync_ticks)
+            if process.done:
                 yield self._final_segment()
                 return
-            observations = self._close_due(loop.camera)
+            observations = self._close_due()
             if loop.k % sync_ticks == 0:
                 self.actor = yield Segment(self._take_closed(), final=False)
             self._choose(observations)
 
-    def _close_due(self, camera) -> dict[int, np.ndarray]:
-        """Observations of the due rows; their pending training transitions are closed."""
-        observations = {}
-        for i in map(int, np.flatnonzero(self.policy.decisions_due)):
-            observations[i] = o = self._observe(i, camera)
-            if i < self.n_train and self.pending_k[i] >= 0:
+    def _close_due(self) -> dict[int, np.ndarray]:
+        """Observations of the due rows; their open training transitions are closed."""
+        process, observations = self.process, {}
+        camera = process.camera
+        for i in map(int, process.due):
+            observations[i] = o = process.observation(i, camera)
+            if i < self.n_train and process.is_open(i):
                 self._close(i, o, done=False)
         return observations
-
-    def _observe(self, i: int, camera) -> np.ndarray:
-        """Row ``i``'s planner observation now, from the camera frames the policy saw."""
-        o = self.policy.observation_of(
-            self.loop.k, camera.position_m[i], camera.orientation_xyzw[i], i
-        )
-        return o.astype(np.float32)
 
     def _choose(self, observations: dict[int, np.ndarray]) -> None:
         rows = sorted(observations)
@@ -182,19 +154,14 @@ class RoundRunner:
             else:
                 actions = self.actor.sample(o, self.rng)
             for j, i in enumerate(train):
-                self.policy.set_action(actions[j], i)
+                self.process.decide(i, actions[j])
                 self.pending_obs[i], self.pending_action[i] = o[j], actions[j]
-                self.pending_k[i] = self.loop.k
-                self.pending_drops[i] = self.policy.drops_per_episode[i]
         for i in evaluate:
-            self.policy.set_action(self.plan.eval_actor(observations[i]), i)
+            self.process.decide(i, self.plan.eval_actor(observations[i]))
 
     def _close(self, i: int, next_obs: np.ndarray, done: bool) -> None:
-        k0, k = int(self.pending_k[i]), self.loop.k
-        goals = self.trajectories[i].goals_of_steps(k0, k)
-        tracking = paper_reward(goals, self.loop.cube_pos_world_m[k0:k, i])
-        drops = int(self.policy.drops_per_episode[i]) - int(self.pending_drops[i])
-        reward = tracking - self.config.drop_penalty * drops
+        outcome = self.process.close(i)
+        tracking, reward = outcome.tracking, outcome.reward
         c = self.closed
         c.observations.append(self.pending_obs[i].copy())
         c.actions.append(self.pending_action[i].copy())
@@ -205,17 +172,17 @@ class RoundRunner:
         c.episodes.append(i)
         self.tracking_sum[i] += tracking
         self.return_sum[i] += reward
-        self.pending_k[i] = -1
 
     def _take_closed(self) -> Transitions:
         closed, self.closed = self.closed, Transitions()
         return closed
 
     def _final_segment(self) -> Segment:
+        process = self.process
         for i in range(self.n_train):
-            if self.pending_k[i] >= 0:
-                self._close(i, self._observe(i, self.loop.camera), done=True)
-        results = self.loop.results()
+            if process.is_open(i):
+                self._close(i, process.observation(i), done=True)
+        results = process.loop.results()
         summaries = [
             EpisodeSummary(
                 r.score,
@@ -255,9 +222,5 @@ class RoundWorker:
     def evaluate(
         self, draws: tuple[EpisodeDraw, ...], actor: NumpyActor
     ) -> tuple[EpisodeSummary, ...]:
-        """A round of evaluation rows only, following ``actor``; their summaries."""
-        if not draws:
-            return ()
-        runner = RoundRunner(self.config, RoundPlan((), draws, None, actor, ()), self.kinematics)
-        *_, final = runner.segments(self.sync_ticks)  # no training rows: no actor to send
-        return final.eval_episodes
+        """Evaluation rows only, following ``actor``; their summaries."""
+        return evaluate_planner(actor, self.config, draws, self.kinematics)

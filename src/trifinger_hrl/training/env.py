@@ -1,9 +1,10 @@
 """The high level as a gymnasium environment: one step = one contact decision.
 
 ``step(action)`` hands the 6-number contact action to a ``ContactPlannerPolicy``
-and runs the official 1 kHz episode (``runtime.episode.episode_loop``: safety layer, classical
-skills, PyBullet or MuJoCo) until the next decision is due: the goal changes, the cube is
-dropped, or the episode ends.
+and runs the official 1 kHz episode (safety layer, classical skills, PyBullet or MuJoCo)
+until the next decision is due: the goal changes, the cube is dropped, or the episode
+ends. It is the decision process of the batched rounds (``decisions.DecisionProcess``)
+with one episode, on the platform as a ``FrontendBatch``.
 
 Reward terms (``info["reward_terms"]``, summed into the reward):
 
@@ -26,17 +27,16 @@ from trifinger_hrl.planner.contact_space import ACTION_DIM
 from trifinger_hrl.planner.learned import ContactPlannerPolicy
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.platform.factory import check_backend, make_platform
+from trifinger_hrl.platform.frontend import FrontendBatch
 from trifinger_hrl.platform.randomized import (
     NOMINAL,
     DynamicsRanges,
     DynamicsSample,
     cube_mass_and_mu,
 )
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY
-from trifinger_hrl.runtime.batch import BatchLoop
-from trifinger_hrl.runtime.episode import episode_loop
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
-from trifinger_hrl.task import Trajectory, paper_reward, sample_trajectory
+from trifinger_hrl.task import Trajectory, sample_trajectory
+from trifinger_hrl.training.decisions import DecisionProcess
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,16 @@ def draw_episode(
     return trajectory, (dynamics or NOMINAL).sample(rng)
 
 
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """Which episode a row runs: the seed of ``draw_episode``'s generator."""
+
+    seed: tuple[int, ...]  # entropy of ``np.random.default_rng``
+
+    def draw(self, config: PlannerEnvConfig) -> tuple[Trajectory, object]:
+        return draw_episode(np.random.default_rng(list(self.seed)), config.dynamics)
+
+
 class HighLevelEnv(gym.Env):
     """Contact planning over full official episodes (random trajectory per reset)."""
 
@@ -69,7 +79,7 @@ class HighLevelEnv(gym.Env):
         self.config = config
         self.observation_space = gym.spaces.Box(OBS_LOW, OBS_HIGH, (OBS_DIM,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
-        self._loop: BatchLoop | None = None
+        self._process: DecisionProcess | None = None
         self._cube = (0.0, 0.0)  # (mass [kg], tip–cube μ) of the episode's cube
         self.policy = ContactPlannerPolicy(config=config.skill)
 
@@ -78,40 +88,33 @@ class HighLevelEnv(gym.Env):
         trajectory, dynamics = draw_episode(self.np_random, self.config.dynamics)
         self._cube = cube_mass_and_mu(dynamics)
         platform = make_platform(self.config.backend, dynamics, keep_action_log=False)
-        self._loop = episode_loop(
+        self._process = process = DecisionProcess(
             self.policy,
-            trajectory,
-            platform,
+            [trajectory],
+            FrontendBatch(platform),
             self.config.n_steps,
-            safety_config=SIMULATION_SAFETY,
+            self.config.drop_penalty,
         )
-        observation = self.policy.observation(0, platform.get_camera_observation(0))
-        return observation, {"dynamics": dynamics}
+        return process.observation(0), {"dynamics": dynamics}
 
     def step(self, action):
-        if self._loop is None or self._loop.done:
+        process = self._process
+        if process is None or process.done:
             raise RuntimeError("call reset() before step() (the episode is over)")
-        loop, policy = self._loop, self.policy
-        policy.set_action(action)
-        k0, drops0 = loop.k, policy.drops
-        loop.run(stop_after_tick=lambda: policy.decision_due)
-        k = loop.k
-        drops = policy.drops - drops0
-        goal_world_m = loop.trajectories[0].goals_of_steps(k0, k)
-        terms = {
-            "tracking": paper_reward(goal_world_m, loop.cube_pos_world_m[k0:k, 0]),
-            "drop": -self.config.drop_penalty * drops,
-        }
-        camera = loop.camera  # what the policy saw on the last tick
-        observation = policy.observation_of(k, camera.position_m[0], camera.orientation_xyzw[0], 0)
+        loop = process.loop
+        k0 = loop.k
+        process.decide(0, action)
+        process.run_to_decision()
+        outcome = process.close(0)
+        terms = {"tracking": outcome.tracking, "drop": -self.config.drop_penalty * outcome.drops}
         info = {
             "reward_terms": terms,
-            "official_cost": float(np.sum(loop.cost_through(k - 1)[k0:k, 0])),
-            "drops": drops,
-            "ticks": k - k0,
+            "official_cost": float(np.sum(loop.cost_through(loop.k - 1)[k0 : loop.k, 0])),
+            "drops": outcome.drops,
+            "ticks": loop.k - k0,
         }
-        if loop.done:
+        if process.done:
             result = loop.results()[0]
             info["episode_score"], info["episode_drops"] = result.score, result.drops
             info["cube_mass_kg"], info["tip_cube_mu"] = self._cube
-        return observation, float(sum(terms.values())), loop.done, False, info
+        return process.observation(0), outcome.reward, process.done, False, info

@@ -26,7 +26,8 @@ import numpy as np
 
 from trifinger_hrl.atomic import atomic_path, write_text_atomic
 from trifinger_hrl.training.actor_export import export_actor
-from trifinger_hrl.training.env import HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.training.env import EpisodeDraw, HighLevelEnv, PlannerEnvConfig
+from trifinger_hrl.training.planner_evaluation import evaluate_planner
 from trifinger_hrl.training.train_options import TrainingError, TrainOptions
 from trifinger_hrl.training.training_log import TrainingLog
 
@@ -46,19 +47,11 @@ def _make_env(config: PlannerEnvConfig, seed: int):
     return make
 
 
-def evaluate_planner(model, config: PlannerEnvConfig, seeds: list[int]) -> list[float]:
-    """Official score of the deterministic planner on the episodes of ``seeds``."""
-    env = HighLevelEnv(config)
-    scores = []
-    for seed in seeds:
-        observation, _ = env.reset(seed=seed)
-        done = False
-        info: dict = {}
-        while not done:
-            action, _ = model.predict(observation, deterministic=True)
-            observation, _, done, _, info = env.step(action)
-        scores.append(info["episode_score"])
-    return scores
+def _evaluate(model, config: PlannerEnvConfig, seeds: list[int]) -> list[float]:
+    """Official scores of ``model``'s deterministic actor (as exported, the planner the
+    robot runs) on the episodes of ``seeds``."""
+    draws = [EpisodeDraw((seed,)) for seed in seeds]
+    return [summary.score for summary in evaluate_planner(export_actor(model), config, draws)]
 
 
 def _save_best(model, out: Path) -> None:
@@ -242,7 +235,7 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
 
     progress = TrainingProgress(
         options.steps, options.eval_every, state, checkpoint, TrainingLog(out),
-        evaluate=lambda model: evaluate_planner(model, config, eval_seeds),
+        evaluate=lambda model: _evaluate(model, config, eval_seeds),
         save_model=_save_best,
     )  # fmt: skip
 
