@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from trifinger_hrl.planner.config import SettingError
 from trifinger_hrl.planner.contact_space import contacts_from_action
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.planner.regrasp_table import (
@@ -12,7 +13,7 @@ from trifinger_hrl.planner.regrasp_table import (
     shipped_table,
 )
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
-from trifinger_hrl.skills.grasp_and_carry import CubeView, SettingError
+from trifinger_hrl.skills.grasp_and_carry import CubeView
 from trifinger_hrl.training.regrasp_table import RegraspGrid, build_table, column_capacity_kg
 
 

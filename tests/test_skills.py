@@ -150,7 +150,7 @@ def test_heuristic_grasps_lifts_and_follows_goals(policy_name):
 
 
 def test_settings_override_nested_fields_and_reject_bad_ones():
-    from trifinger_hrl.skills.grasp_and_carry import SettingError
+    from trifinger_hrl.planner.config import SettingError
 
     policy = trifinger_hrl.load_policy("heuristic", ["timing.anticipation_s=0.3", "grasp_s=0.5"])
     assert policy.skills.config.timing.anticipation_s == 0.3
@@ -168,7 +168,7 @@ def test_settings_override_nested_fields_and_reject_bad_ones():
     ]:
         with pytest.raises(SettingError, match=needle):
             trifinger_hrl.load_policy("heuristic", [bad])
-    with pytest.raises(ValueError, match="takes no settings"):
+    with pytest.raises(ValueError, match="takes no skill settings"):
         trifinger_hrl.load_policy("hold", ["grasp_s=1"])
 
 

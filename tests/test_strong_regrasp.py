@@ -5,10 +5,11 @@ import pytest
 
 from trifinger_hrl.control.grasp_capacity import contacts_capacity
 from trifinger_hrl.control.kinematics import TriFingerKinematics
+from trifinger_hrl.planner.config import SettingError
 from trifinger_hrl.planner.contact_space import contacts_from_action
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
-from trifinger_hrl.skills.grasp_and_carry import CubeView, SettingError
+from trifinger_hrl.skills.grasp_and_carry import CubeView
 
 # a cube on the table near the arena's edge, where the face centres are weak
 EDGE = CubeView(0, np.array([-0.089, 0.079, 0.034]), 0.2, np.array([-0.08, 0.09, 0.09]))

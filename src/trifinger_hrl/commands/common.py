@@ -32,7 +32,7 @@ def add_policy(parser: argparse.ArgumentParser, settings: bool = True) -> None:
             action="append",
             default=[],
             metavar="NAME=VALUE",
-            help="skill setting, repeatable, e.g. timing.anticipation_s=0.3",
+            help="a configuration leaf, repeatable: grasp_s=0.2, safety.max_pose_age_s=0.3",
         )
 
 

@@ -32,13 +32,12 @@ from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.dynamics import episode_dynamics
 from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
-from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.planner.policies import load_policy, simulation_safety
 from trifinger_hrl.platform.mujoco_batch import (
     PUSH_SENSOR_NO_CONTACT,
     PUSH_SENSOR_SATURATION_N,
     BatchedMujocoPlatform,
 )
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop, Tick
 from trifinger_hrl.skills.grasp_and_carry import Phase
 from trifinger_hrl.task import sample_trajectory
@@ -114,7 +113,7 @@ def record_grasp_trace(
         trajectories,
         platform,
         n_steps,
-        safety_config=SIMULATION_SAFETY,
+        safety_config=simulation_safety(settings),
         on_tick=record,
     )
     loop.run(progress=progress)

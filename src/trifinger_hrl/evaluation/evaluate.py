@@ -24,12 +24,18 @@ from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
 from trifinger_hrl.parallel import check_cluster, local_workers, run_tasks
-from trifinger_hrl.planner.policies import batchable, load_policy, resolve_policy_name
+from trifinger_hrl.planner.policies import (
+    batchable,
+    load_policy,
+    policy_config,
+    resolve_policy_name,
+    simulation_safety,
+)
 from trifinger_hrl.platform.factory import check_backend, make_platform
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import DynamicsSample
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.plots.tracking import plot_tracking
+from trifinger_hrl.provenance import code_commit
 from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, sample_trajectory
@@ -86,7 +92,7 @@ def run_job(job: EpisodeJob) -> EpisodeReport:
         trajectory,
         platform,
         job.n_steps,
-        safety_config=SIMULATION_SAFETY,
+        safety_config=simulation_safety(job.settings),
     )
     if job.keep_action_log:
         platform.store_action_log(str(log_path))
@@ -118,7 +124,7 @@ def run_batch_job(jobs: tuple[EpisodeJob, ...]) -> list[EpisodeReport]:
         trajectories,
         BatchedMujocoPlatform(samples),
         first.n_steps,
-        safety_config=SIMULATION_SAFETY,
+        safety_config=simulation_safety(first.settings),
     )
     return [
         _report(job, trajectory, result, None, action_log=False)
@@ -273,6 +279,8 @@ def evaluate(
         summary=Summary.of([r.score for r in reports]),
         all_replays_verified=verified,
         episodes=reports,
+        config=policy_config(policy, settings).as_dict(),
+        code_commit=code_commit(),
     )
     evaluation.write(out_dir)
     return evaluation

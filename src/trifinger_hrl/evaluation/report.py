@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +103,9 @@ class EvaluationReport:
     summary: Summary
     all_replays_verified: bool | None
     episodes: list[EpisodeReport]
+    #: the resolved ``PolicyConfig`` (``as_dict``) and the code's commit (``provenance``)
+    config: dict = field(default_factory=dict)
+    code_commit: str | None = None
 
     def write(self, out_dir: str | Path) -> tuple[Path, Path]:
         out_dir = Path(out_dir)

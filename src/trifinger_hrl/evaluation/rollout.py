@@ -18,9 +18,8 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
-from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.planner.policies import load_policy, simulation_safety
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import run_batch
 from trifinger_hrl.runtime.results import EpisodeResult
 from trifinger_hrl.task import sample_trajectory
@@ -92,7 +91,7 @@ def rollout(
             platform,
             n_steps,
             progress=progress,
-            safety_config=SIMULATION_SAFETY,
+            safety_config=simulation_safety(settings),
         )
         results.extend(batch_results)
         if on_batch is not None:

@@ -16,6 +16,7 @@ folder with the same settings reuses those files, so an interrupted grid resumes
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -31,7 +32,7 @@ from trifinger_hrl.evaluation.evaluate import EpisodeJob, run_jobs, seeded_traje
 from trifinger_hrl.evaluation.report import EpisodeReport
 from trifinger_hrl.evaluation.stats import standard_error
 from trifinger_hrl.parallel import local_workers
-from trifinger_hrl.planner.policies import load_policy, resolve_policy_name
+from trifinger_hrl.planner.policies import load_policy, policy_config, resolve_policy_name
 from trifinger_hrl.platform.factory import SIMULATORS
 from trifinger_hrl.platform.randomized import (
     NOMINAL_CUBE_FRICTION,
@@ -39,6 +40,7 @@ from trifinger_hrl.platform.randomized import (
     DynamicsSample,
 )
 from trifinger_hrl.plots.robustness import plot_robustness
+from trifinger_hrl.provenance import code_commit
 
 MASS_SCALES = (0.6, 1.0, 1.4, 1.8)  # × robot.CUBE_MASS_KG
 FRICTION_SCALES = (0.5, 0.75, 1.0)  # × NOMINAL_CUBE_FRICTION
@@ -248,14 +250,22 @@ class RobustnessReport:
 
 
 def _job_key(job: EpisodeJob) -> dict:
-    """What decides an episode's result (everything but where its files go), as JSON data.
+    """What decides an episode's result (everything but where its files go, and with the
+    policy's resolved configuration), as JSON data.
 
-    The controller's code is not part of it: after changing that, run with ``--fresh``.
+    The controller's code is not part of it (each stored episode records its commit):
+    after changing that, run with ``--fresh``.
     """
     key = asdict(job)
     del key["out_dir"]
     key["policy"] = resolve_policy_name(job.policy)  # "default" follows its alias
+    key["config"] = _resolved_config(job.policy, job.settings)
     return json.loads(json.dumps(key))
+
+
+@functools.lru_cache(maxsize=16)
+def _resolved_config(policy: str, settings: tuple[str, ...]) -> dict:
+    return policy_config(policy, settings).as_dict()
 
 
 def _episode_path(job: EpisodeJob) -> Path:
@@ -274,7 +284,7 @@ def _finished(job: EpisodeJob) -> EpisodeReport | None:
 
 
 def _store(job: EpisodeJob, report: EpisodeReport) -> None:
-    data = {"job": _job_key(job), "report": asdict(report)}
+    data = {"job": _job_key(job), "code_commit": code_commit(), "report": asdict(report)}
     write_text_atomic(_episode_path(job), json.dumps(data, indent=1) + "\n")
 
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from trifinger_hrl.errors import TrifingerHrlError
+from trifinger_hrl.planner.config import PolicyConfig
 from trifinger_hrl.planner.learned import ContactPlannerPolicy, learned_policy
+from trifinger_hrl.platform.safety import SafetyConfig
 from trifinger_hrl.runtime.policy import HoldPolicy, Policy
 from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 
@@ -24,8 +26,8 @@ Factory = Callable[[Sequence[str], int, object], Policy]  # (settings, episodes,
 
 
 def _hold(settings: Sequence[str], n: int, kinematics) -> Policy:
-    if settings:
-        raise UnknownPolicyError("policy 'hold' takes no settings")
+    if PolicyConfig().with_settings(settings).skills != SkillConfig():
+        raise UnknownPolicyError("policy 'hold' takes no skill settings")
     if n != 1:
         raise UnknownPolicyError("policy 'hold' runs one episode at a time")
     return HoldPolicy()
@@ -35,7 +37,8 @@ def _heuristic(carry_mode: str) -> Factory:
     """TP: the skill policy without a planner (fixed contacts at the face centres)."""
 
     def make(settings: Sequence[str], n: int, kinematics) -> Policy:
-        config = SkillConfig(carry_mode=carry_mode).with_settings(settings)
+        skills = SkillConfig(carry_mode=carry_mode)
+        config = PolicyConfig(skills).with_settings(settings).skills
         return ContactPlannerPolicy(None, config, name="heuristic", n=n, kinematics=kinematics)
 
     return make
@@ -43,7 +46,7 @@ def _heuristic(carry_mode: str) -> Factory:
 
 def _learned(name: str, model_path: str | None = None) -> Factory:
     def make(settings: Sequence[str], n: int, kinematics) -> Policy:
-        config = SkillConfig().with_settings(settings)
+        config = PolicyConfig().with_settings(settings).skills
         return learned_policy(name, model_path, config=config, n=n, kinematics=kinematics)
 
     return make
@@ -82,7 +85,9 @@ def resolve_policy_name(name: str) -> str:
 def load_policy(
     name: str = "default", settings: Sequence[str] = (), n: int = 1, kinematics=None
 ) -> Policy:
-    """Create a fresh policy by name, optionally with ``"name=value"`` skill settings.
+    """Create a fresh policy by name, optionally with ``"name=value"`` settings (the
+    skills' part of ``planner.config.PolicyConfig``; its ``safety.*`` part is the
+    simulated run's, see ``simulation_safety``).
 
     ``n`` > 1 makes a policy of ``n`` episodes in lockstep (``reset_batch``,
     ``act_batch``); ``kinematics`` replaces its pinocchio kinematics (the batched
@@ -107,3 +112,15 @@ def load_policy(
             f"unknown policy {name!r}; known policies: {', '.join(known_policies())}"
         )
     return factory(tuple(settings), n, kinematics)
+
+
+def simulation_safety(settings: Sequence[str] = ()) -> SafetyConfig:
+    """The safety layer of a simulated run with ``settings`` (their ``safety.*`` part)."""
+    return PolicyConfig().with_settings(settings).safety
+
+
+def policy_config(name: str = "default", settings: Sequence[str] = ()) -> PolicyConfig:
+    """The resolved configuration a simulated run of ``name`` with ``settings`` uses (the
+    policy's own skill defaults, e.g. ``heuristic-force``'s carry mode, included)."""
+    skills = getattr(getattr(load_policy(name, settings), "skills", None), "config", None)
+    return PolicyConfig(skills or SkillConfig(), simulation_safety(settings))

@@ -27,7 +27,6 @@ are rare and are made episode by episode. One episode — the real robot — is 
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -44,7 +43,6 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
 from trifinger_hrl.control.quintic import check_durations, quintic_path
-from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
@@ -123,58 +121,6 @@ class SkillConfig:
             raise ValueError(
                 "regrasp_candidates and regrasp_table are two ways to re-grasp: pick one"
             )
-
-    def with_settings(self, settings: Sequence[str]) -> SkillConfig:
-        """A copy with ``"name=value"`` settings applied, e.g. ``timing.anticipation_s=0.3``.
-
-        Raises:
-            SettingError: for an unknown name or a value of the wrong type.
-        """
-        config = self
-        for setting in settings:
-            name, sep, value = setting.partition("=")
-            if not sep:
-                raise SettingError(f"setting {setting!r} is not of the form name=value")
-            config = _replace_path(config, name.strip().split("."), value.strip(), setting)
-        return config
-
-
-class SettingError(TrifingerHrlError, ValueError):
-    """A ``name=value`` setting that does not fit ``SkillConfig``."""
-
-
-def _replace_path(config, path: list[str], value: str, setting: str):
-    fields = {f.name: f for f in dataclasses.fields(config)}
-    if path[0] not in fields:
-        known = ", ".join(sorted(fields))
-        raise SettingError(f"unknown setting {setting!r}; {path[0]!r} is not one of: {known}")
-    current = getattr(config, path[0])
-    if len(path) > 1:
-        if not dataclasses.is_dataclass(current):
-            raise SettingError(f"unknown setting {setting!r}: {path[0]!r} has no fields")
-        new = _replace_path(current, path[1:], value, setting)
-    else:
-        if dataclasses.is_dataclass(current) or isinstance(current, tuple):
-            raise SettingError(
-                f"setting {setting!r}: {path[0]!r} cannot be set from the command line"
-            )
-        try:
-            new = _parse_bool(value) if isinstance(current, bool) else type(current)(value)
-        except ValueError:
-            raise SettingError(
-                f"setting {setting!r}: {value!r} is not a {type(current).__name__}"
-            ) from None
-    try:
-        return dataclasses.replace(config, **{path[0]: new})
-    except ValueError as err:
-        raise SettingError(f"setting {setting!r}: {err}") from None
-
-
-def _parse_bool(value: str) -> bool:
-    words = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
-    if value.lower() not in words:
-        raise ValueError(value)
-    return words[value.lower()]
 
 
 class GraspAndCarry:
