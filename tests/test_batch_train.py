@@ -16,9 +16,11 @@ import pytest
 
 from cli_helpers import alive, descendants, ray_workers
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.planner.model_card import load_card
 from trifinger_hrl.planner.numpy_actor import NumpyActor
 from trifinger_hrl.planner.observation import OBS_DIM, OBS_HIGH, OBS_LOW
 from trifinger_hrl.planner.policies import load_policy
+from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 from trifinger_hrl.task import paper_reward
 from trifinger_hrl.training.actor_export import export_actor
 from trifinger_hrl.training.batch_collect import (
@@ -241,9 +243,14 @@ def test_batched_training_survives_a_kill_resumes_and_loads(tmp_path, trajectory
     assert all(row.endswith(",94.0,0.5") for row in episodes[1:])  # --no-dr: the nominal cube
     evaluations = (out / "evaluations.csv").read_text().splitlines()
     assert len(evaluations) == 1 + state["rounds"] + 1  # the header, each round, the end
-    best = json.loads((out / "best.json").read_text())
+    card = load_card(out / "best_model.npz")  # refused if it were not the .npz's card
     scores = [float(row.split(",")[1]) for row in evaluations[1:]]
-    assert np.isclose(best["official_score"], max(scores), atol=0.1)
+    assert np.isclose(float(card.scores[0].figure.split()[0]), max(scores), atol=0.1)
+    assert (
+        card.command.startswith("trifinger-hrl train --out ") and "--backend mujoco" in card.command
+    )
+    assert card.training["backend"] == "mujoco" and card.variant == "TP+CP"
+    assert card.policy_config["skills"]["grasp_s"] == SkillConfig().grasp_s
     assert (out / "training_curve.png").is_file()
 
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
@@ -280,8 +287,10 @@ def test_the_final_model_is_evaluated_and_a_resumed_run_is_an_unbroken_one(tmp_p
         assert [int(episodes) for _, _, episodes in logged[out]] == [0, 2, 4]
         assert _state(out)["evaluated_at"] == 4
     assert logged[parts] == logged[whole]
-    best = [json.loads((out / "best.json").read_text()) for out in legs]
-    assert best[0] == best[1]
+    best = [load_card(out / "best_model.npz") for out in legs]
+    assert [(c.episodes, c.decisions, c.scores, c.npz_sha256) for c in best] == [
+        (best[0].episodes, best[0].decisions, best[0].scores, best[0].npz_sha256)
+    ] * 2
     final = [(out / "checkpoint" / "model.zip") for out in legs]
     observation = np.linspace(-1, 1, OBS_DIM).astype(np.float32)
     actions = [load_policy(f"sac:{path}").planner(observation) for path in final]

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from trifinger_hrl.planner.learned import InvalidModelError
+from trifinger_hrl.planner.model_card import load_card
 from trifinger_hrl.planner.observation import OBS_DIM
 from trifinger_hrl.planner.policies import load_policy
 from trifinger_hrl.platform.factory import make_platform
@@ -96,8 +97,9 @@ def test_train_kill_resume_and_load(tmp_path, trajectory):
     assert rows[1].endswith(",94.0,0.5")  # the nominal cube
     evaluations = (out / "evaluations.csv").read_text().splitlines()
     assert evaluations[0] == ",".join(EVALUATION_COLUMNS)
-    best = json.loads((out / "best.json").read_text())
-    assert set(best) == {"episodes", "step", "official_score"}
+    card = load_card(out / "best_model.npz")
+    assert card.variant == "TP+CP" and card.command.startswith("trifinger-hrl train --out")
+    assert card.decisions > 0 and card.training["backend"] == "pybullet"
 
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
     result = run_episode(

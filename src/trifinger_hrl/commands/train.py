@@ -19,11 +19,9 @@ from trifinger_hrl.commands.common import (
     add_parallel,
     given_options,
 )
-from trifinger_hrl.training.train_options import TrainOptions, flag_of
+from trifinger_hrl.training.train_options import ENVS_FLAGS, TrainOptions, flag_of
 
 FLAGS = {"steps": flag_of("steps")}
-#: the field ``envs`` as each backend reads it
-ENVS_FLAGS = {"pybullet": "--processes", "mujoco": "--episodes-per-round"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -3,7 +3,7 @@
 Output folder::
 
     OUT/checkpoint/model.zip, replay_buffer.pkl, rng.pkl, state.json  (after every step)
-    OUT/best_model.zip, OUT/best.json                         (best periodic evaluation)
+    OUT/best_model.zip, OUT/best_model.card.json                         (best periodic evaluation)
     OUT/best_model.npz    its actor for numpy (``numpy_actor``), as ``sac:PATH`` takes it
     OUT/episodes.csv      one row per training episode (paper reward, official score, drops)
     OUT/evaluations.csv   one row per periodic evaluation
@@ -180,7 +180,7 @@ def _train_batched(options: TrainOptions, state: dict, checkpoint: _Checkpoint, 
     env = HighLevelEnv(options.env_config())  # its spaces only: the workers run the episodes
     model = _sac_model(SAC, configure, options, env, checkpoint, state)
     # a kill or Ctrl-C keeps the checkpoint of the last complete round
-    train_batched(options, model, state, checkpoint, options.out, TrainingLog(options.out))
+    train_batched(options, model, state, checkpoint, options.out, TrainingLog(options))
     if not (options.out / "best_model.zip").exists():  # no evaluation seeds
         _save_best(model, options.out)
     return options.out / "best_model.zip"
@@ -234,7 +234,7 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
     eval_seeds = options.eval_seed_list()
 
     progress = TrainingProgress(
-        options.steps, options.eval_every, state, checkpoint, TrainingLog(out),
+        options.steps, options.eval_every, state, checkpoint, TrainingLog(options),
         evaluate=lambda model: _evaluate(model, config, eval_seeds),
         save_model=_save_best,
     )  # fmt: skip

@@ -8,7 +8,7 @@ the simulator or stable-baselines3 (the real-robot path loads neither).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from trifinger_hrl.errors import TrifingerHrlError
@@ -22,6 +22,8 @@ class TrainingError(TrifingerHrlError, RuntimeError):
 
 #: the flags whose names differ from their fields'
 _FLAGS = {"steps": "--decisions", "envs": "--processes / --episodes-per-round"}
+#: the field ``envs`` as each backend reads it
+ENVS_FLAGS = {"pybullet": "--processes", "mujoco": "--episodes-per-round"}
 
 
 def flag_of(field_name: str) -> str:
@@ -134,6 +136,22 @@ class TrainOptions:
             return [int(s) for s in self.eval_seeds.split(",") if s.strip()]
         except ValueError:
             raise TrainingError(f"--eval-seeds must be integers, got {self.eval_seeds!r}") from None
+
+    def command(self) -> str:
+        """The ``trifinger-hrl train`` command line of these options (every field that is
+        not its default, ``--resume`` and ``--address`` left out)."""
+        words = ["trifinger-hrl", "train"]
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("resume", "address") or value == f.default:
+                continue
+            if isinstance(value, bool):
+                words.append(("--" if value else "--no-") + f.name.replace("_", "-"))
+            elif f.name == "envs":
+                words += [ENVS_FLAGS[self.backend], str(value)]
+            else:
+                words += [flag_of(f.name), str(value)]
+        return " ".join(words)
 
     def env_config(self):
         """The ``PlannerEnvConfig`` of the training episodes."""

@@ -7,7 +7,9 @@
     <out>/evaluations.csv   one row per evaluation of the deterministic planner
     <out>/best_model.zip    the model of the best evaluation (SB3), and beside it
     <out>/best_model.npz    its numpy actor, and
-    <out>/best.json         which evaluation that was
+    <out>/best_model.card.json  its model card (``planner.model_card``): the command and
+                            options of the run, the code's commit, and which evaluation
+                            made it the best
 
 The best-model rule: an evaluation's score is the mean official score over the
 evaluation seeds; the model becomes ``best_model`` when that mean is higher than every
@@ -17,14 +19,19 @@ earlier one of the run (``state["best_score"]``, kept in the checkpoint).
 from __future__ import annotations
 
 import csv
+import datetime
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from trifinger_hrl.atomic import write_text_atomic
+from trifinger_hrl.planner.config import PolicyConfig
+from trifinger_hrl.planner.model_card import ModelCard, Score, file_sha256
+from trifinger_hrl.platform.safety import SIMULATION_SAFETY
+from trifinger_hrl.provenance import code_commit
+from trifinger_hrl.training.train_options import TrainOptions
 
 EPISODE_COLUMNS = (
     "step",  # decisions trained on when the episode ended
@@ -80,10 +87,11 @@ def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
 
 
 class TrainingLog:
-    """The CSV logs and the best model of the run in ``out``."""
+    """The CSV logs and the best model of the run of ``options`` (in ``options.out``)."""
 
-    def __init__(self, out: Path) -> None:
-        self.out = Path(out)
+    def __init__(self, options: TrainOptions) -> None:
+        self.options = options
+        self.out = Path(options.out)
 
     def episode(self, state: dict, summary: EpisodeSummary) -> None:
         """A training episode's row, after ``state``'s decisions and episodes."""
@@ -121,6 +129,27 @@ class TrainingLog:
         if state["best_score"] is None or score > state["best_score"]:
             state["best_score"] = score
             save_model(self.out)
-            best = {"episodes": trained_on, "step": trained_steps, "official_score": score}
-            write_text_atomic(self.out / "best.json", json.dumps(best, indent=2))
+            self._card(score, len(scores), trained_on, trained_steps).write(
+                self.out / "best_model.npz"
+            )
         return score
+
+    def _card(self, score: float, n: int, episodes: int, decisions: int) -> ModelCard:
+        options = self.options
+        evaluation = Score(
+            f"{score:.1f} (mean official score of {n} evaluation episodes)",
+            f"the run's evaluation on --eval-seeds {options.eval_seeds} ({options.backend})",
+            datetime.date.today().isoformat(),
+        )
+        skills = options.env_config().skill
+        return ModelCard(
+            variant="TP+CP+DR" if options.dr else "TP+CP",
+            command=options.command(),
+            training=json.loads(json.dumps(asdict(options), default=str)),
+            policy_config=PolicyConfig(skills, SIMULATION_SAFETY).as_dict(),
+            code_commit=code_commit(),
+            episodes=episodes,
+            decisions=decisions,
+            scores=(evaluation,),
+            npz_sha256=file_sha256(self.out / "best_model.npz"),
+        )
