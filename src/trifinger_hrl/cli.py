@@ -36,6 +36,7 @@ COMMANDS = (
     ("replay", "replay", "re-score an action log with the official replay"),
     ("run", "run", "one episode on the real robot (or --backend pybullet)"),
     ("plot-log", "plot_log", "draw a tick log written by run"),
+    ("identify", "identify", "the camera's delay and rate, the tracker's noise, from tick logs"),
     ("bench", "bench", "timings: a tick, the backends, a lockstep batch, the Ray engine"),
     ("calibrate", "calibrate", "MuJoCo against PyBullet on the same commands"),
     ("capacity", "capacity", "what the torque limits let the fingers hold: map, margins"),

@@ -1,0 +1,129 @@
+"""``identify``: the camera's and the tracker's figures from tick logs, checked on
+synthetic logs whose truth is known."""
+
+import numpy as np
+import pytest
+
+from trifinger_hrl.diagnostics.identify import IdentifyError, identify
+
+NOISE_STD_M = np.array([0.002, 0.003, 0.0015])
+DELAY_STEPS = 90
+MISDETECT_EVERY = 50  # one frame in 50 (2 %) 3 cm off
+DROPOUTS_S = ((30.0, 31.0), (45.0, 46.0))
+
+
+def synthetic_log(n_steps=60_000, seed=0, noise=NOISE_STD_M, misdetect=True, dropouts=True):
+    """A tick log of a still cube seen by a camera: a frame every 100 steps, published
+    ``DELAY_STEPS`` later; the joints move (and the cube with them) from 10 s to 20 s."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_steps)
+    moving = (t >= 10_000) & (t < 20_000)
+    velocity = np.zeros((n_steps, 9))
+    velocity[moving] = 0.5
+    n_frames = n_steps // 100
+    capture = np.arange(n_frames) * 100
+    true = np.tile([0.0, 0.0, 0.0325], (n_frames, 1))
+    carried = (capture >= 10_000) & (capture < 20_000)
+    true[carried, 0] = 0.05 * (capture[carried] - 10_000) / 1000
+    true[capture >= 20_000, 0] = 0.5
+    seen_pos = true + rng.normal(0.0, 1.0, (n_frames, 3)) * noise
+    confidence = np.ones(n_frames)
+    if misdetect:
+        bad = np.arange(7, n_frames, MISDETECT_EVERY)
+        angle = rng.uniform(0, 2 * np.pi, len(bad))
+        seen_pos[bad, 0] += 0.03 * np.cos(angle)
+        seen_pos[bad, 1] += 0.03 * np.sin(angle)
+        confidence[bad] = 0.3
+    log_pos = np.zeros((n_steps, 3))
+    log_stamp = np.zeros(n_steps)
+    log_conf = np.zeros(n_steps)
+    for k in range(n_frames):
+        rows = slice(capture[k] + DELAY_STEPS, n_steps)
+        log_pos[rows], log_stamp[rows], log_conf[rows] = (
+            seen_pos[k],
+            capture[k] / 1000,
+            confidence[k],
+        )
+    if dropouts:
+        for start, end in DROPOUTS_S:
+            lost = (t >= start * 1000 + DELAY_STEPS) & (t < end * 1000 + DELAY_STEPS)
+            log_conf[lost] = 0.0
+    return {
+        "t": t,
+        "robot_velocity": velocity,
+        "object_position": log_pos,
+        "object_timestamp": log_stamp,
+        "object_confidence": log_conf,
+    }
+
+
+def test_the_figures_of_a_known_tracker_are_recovered():
+    found = identify([synthetic_log()])
+    assert found.frame_period_s.value == pytest.approx(0.1)
+    assert found.delay_s.value == pytest.approx(DELAY_STEPS / 1000)
+    for estimate, truth in zip(found.noise_std_m, NOISE_STD_M, strict=True):
+        assert estimate.value == pytest.approx(truth, rel=0.25)
+        assert estimate.low <= truth <= estimate.high
+    rate = found.misdetection_rate
+    assert 0.02 / 1.5 <= rate.value <= 0.02 * 1.5 and rate.low <= 0.02 <= rate.high
+    assert found.misdetection_size_m.value == pytest.approx(0.03, rel=0.25)
+    assert found.dropouts == 2
+    assert found.dropout_mean_s.value == pytest.approx(1.0, abs=0.11)
+    markdown = found.markdown()
+    assert "| noise σ, y [mm] | 3." in markdown and "| dropouts | 2 |" in markdown
+
+
+def test_a_clean_tracker_has_no_misdetections_and_no_dropouts():
+    found = identify([synthetic_log(misdetect=False, dropouts=False, seed=1)])
+    assert found.misdetection_rate.value == 0.0 and found.dropouts == 0
+    assert found.misdetection_size_m.value is None and "fewer than 3" in (
+        found.misdetection_size_m.not_identifiable
+    )
+    assert found.dropout_mean_s.value is None
+
+
+def test_two_logs_pool_their_frames():
+    one = identify([synthetic_log(seed=2)])
+    both = identify([synthetic_log(seed=2), synthetic_log(seed=3)])
+    assert both.frames == 2 * one.frames and both.logs == 2
+    assert both.noise_std_m[0].samples > one.noise_std_m[0].samples
+
+
+def test_a_log_without_frames_is_refused_and_a_short_one_is_not_identifiable():
+    log = synthetic_log(n_steps=3000)
+    log["object_confidence"][:] = 0.0
+    with pytest.raises(IdentifyError, match="no usable camera frame"):
+        identify([log])
+    short = identify([synthetic_log(n_steps=600, dropouts=False, misdetect=False)])
+    assert short.frame_period_s.value is None and "fewer than 10" in (
+        short.frame_period_s.not_identifiable
+    )
+    assert all(e.value is None for e in short.noise_std_m)
+    assert "not identifiable" in short.markdown()
+
+
+def test_nan_rows_are_skipped_not_counted():
+    log = synthetic_log(seed=4, dropouts=False)
+    log["object_position"][5_000:5_400] = np.nan  # four frames' worth of broken poses
+    log["robot_velocity"][40_000:40_050] = np.nan  # and a broken joint reading
+    found = identify([log])
+    assert found.dropouts == 1 and found.dropout_mean_s.value is None  # one gap, no mean
+    for estimate, truth in zip(found.noise_std_m, NOISE_STD_M, strict=True):
+        assert estimate.value == pytest.approx(truth, rel=0.25)
+
+
+def test_the_command_writes_the_report_and_refuses_a_missing_log(tmp_path, capsys):
+    from trifinger_hrl.cli import EXIT_BAD_INPUT, main
+    from trifinger_hrl.runtime.tick_log import LOG_FIELDS
+
+    log = synthetic_log(n_steps=20_000, seed=5)
+    n = len(log["t"])
+    filler = {"status": np.zeros(n, dtype=np.int16), "status_names": np.array(["carry"])}
+    full = {name: log.get(name, filler.get(name, np.zeros((n, 9)))) for name in LOG_FIELDS}
+    np.savez(tmp_path / "run_log.npz", **full)
+    assert main(["identify", str(tmp_path / "run_log.npz"), "--out", str(tmp_path / "id")]) == 0
+    assert "| frame period [ms] | 100.0" in (tmp_path / "id" / "identify.md").read_text()
+    assert (tmp_path / "id" / "identify.json").is_file()
+    capsys.readouterr()
+    assert main(["identify", str(tmp_path / "none.npz")]) == EXIT_BAD_INPUT
+    assert "log not found" in capsys.readouterr().err
