@@ -4,6 +4,8 @@ synthetic logs whose truth is known."""
 import numpy as np
 import pytest
 
+from trifinger_hrl import robot
+from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.diagnostics.identify import IdentifyError, identify
 
 NOISE_STD_M = np.array([0.002, 0.003, 0.0015])
@@ -13,19 +15,21 @@ DROPOUTS_S = ((30.0, 31.0), (45.0, 46.0))
 
 
 def synthetic_log(n_steps=60_000, seed=0, noise=NOISE_STD_M, misdetect=True, dropouts=True):
-    """A tick log of a still cube seen by a camera: a frame every 100 steps, published
-    ``DELAY_STEPS`` later; the joints move (and the cube with them) from 10 s to 20 s."""
+    """A tick log of a camera watching a cube: a frame every 100 steps, published
+    ``DELAY_STEPS`` later. For 3 s the cube rests on the table while the fingers
+    approach; then it is carried, rigidly offset from the fingertips' centroid, while
+    the joints swing slowly."""
     rng = np.random.default_rng(seed)
     t = np.arange(n_steps)
-    moving = (t >= 10_000) & (t < 20_000)
-    velocity = np.zeros((n_steps, 9))
-    velocity[moving] = 0.5
+    swing = 0.2 * np.sin(2 * np.pi * t / 20_000)[:, None]
+    q = robot.JOINT_POS_DEFAULT_RAD + swing
+    velocity = np.gradient(q, axis=0) * 1000
     n_frames = n_steps // 100
     capture = np.arange(n_frames) * 100
+    carried = capture >= 3000
     true = np.tile([0.0, 0.0, 0.0325], (n_frames, 1))
-    carried = (capture >= 10_000) & (capture < 20_000)
-    true[carried, 0] = 0.05 * (capture[carried] - 10_000) / 1000
-    true[capture >= 20_000, 0] = 0.5
+    centroid = ClosedFormKinematics().tip_positions(q[capture[carried]]).mean(axis=1)
+    true[carried] = centroid + [0.0, 0.0, -0.02]
     seen_pos = true + rng.normal(0.0, 1.0, (n_frames, 3)) * noise
     confidence = np.ones(n_frames)
     if misdetect:
@@ -39,21 +43,22 @@ def synthetic_log(n_steps=60_000, seed=0, noise=NOISE_STD_M, misdetect=True, dro
     log_conf = np.zeros(n_steps)
     for k in range(n_frames):
         rows = slice(capture[k] + DELAY_STEPS, n_steps)
-        log_pos[rows], log_stamp[rows], log_conf[rows] = (
-            seen_pos[k],
-            capture[k] / 1000,
-            confidence[k],
-        )
+        log_pos[rows], log_stamp[rows] = seen_pos[k], capture[k] / 1000
+        log_conf[rows] = confidence[k]
     if dropouts:
         for start, end in DROPOUTS_S:
             lost = (t >= start * 1000 + DELAY_STEPS) & (t < end * 1000 + DELAY_STEPS)
             log_conf[lost] = 0.0
+    status = np.where(t < 3000 + DELAY_STEPS, 0, 1).astype(np.int16)
     return {
         "t": t,
+        "robot_position": q,
         "robot_velocity": velocity,
         "object_position": log_pos,
         "object_timestamp": log_stamp,
         "object_confidence": log_conf,
+        "status": status,
+        "status_names": np.array(["approach", "carry"]),
     }
 
 
@@ -105,7 +110,7 @@ def test_a_log_without_frames_is_refused_and_a_short_one_is_not_identifiable():
 def test_nan_rows_are_skipped_not_counted():
     log = synthetic_log(seed=4, dropouts=False)
     log["object_position"][5_000:5_400] = np.nan  # four frames' worth of broken poses
-    log["robot_velocity"][40_000:40_050] = np.nan  # and a broken joint reading
+    log["robot_position"][40_000:40_050] = np.nan  # and broken joint readings
     found = identify([log])
     assert found.dropouts == 1 and found.dropout_mean_s.value is None  # one gap, no mean
     for estimate, truth in zip(found.noise_std_m, NOISE_STD_M, strict=True):
@@ -118,8 +123,7 @@ def test_the_command_writes_the_report_and_refuses_a_missing_log(tmp_path, capsy
 
     log = synthetic_log(n_steps=20_000, seed=5)
     n = len(log["t"])
-    filler = {"status": np.zeros(n, dtype=np.int16), "status_names": np.array(["carry"])}
-    full = {name: log.get(name, filler.get(name, np.zeros((n, 9)))) for name in LOG_FIELDS}
+    full = {name: log.get(name, np.zeros((n, 9))) for name in LOG_FIELDS}
     np.savez(tmp_path / "run_log.npz", **full)
     assert main(["identify", str(tmp_path / "run_log.npz"), "--out", str(tmp_path / "id")]) == 0
     assert "| frame period [ms] | 100.0" in (tmp_path / "id" / "identify.md").read_text()

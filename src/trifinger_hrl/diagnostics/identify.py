@@ -7,9 +7,13 @@ them this module estimates, each with a 95 % interval:
 - **delay** [s]: the robot's time when a frame first appears minus the frame's own
   timestamp (its capture time), median over frames. The two clocks are assumed to be
   one: a camera clock offset adds to this figure;
-- **noise σ per axis** [m], unclipped Gaussian: from pairs of consecutive frames taken
-  while every joint is still (so is the cube, held or resting): their difference is
-  ``N(0, 2σ²)``, and over ``n`` disjoint pairs ``Σ d² / 2σ² ~ χ²ₙ`` gives the interval.
+- **noise σ per axis** [m], unclipped Gaussian: from runs of consecutive frames in one
+  phase in which the cube's pose is known up to a constant: resting on the table while
+  the fingers approach it, and, while it is carried, relative to the fingertips'
+  centroid at the frame's capture (the grasp holds it rigidly; this also takes out
+  the controller's own reaction to the noise, which a still-cube estimate would not).
+  The spread of each 1 s window of such a run about its mean, pooled over windows,
+  ``Σ (r − r̄)² / σ² ~ χ²`` with ``Σ (m − 1)`` degrees of freedom, gives the interval.
   Misdetected frames are left out first;
 - **misdetections**: single frames far from the midpoint of their neighbours (6 robust
   σ of that residual, and at least 1 cm): their rate per frame (Clopper–Pearson
@@ -31,16 +35,19 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.errors import TrifingerHrlError
+from trifinger_hrl.skills.grasp_and_carry import Phase
 
-#: a joint moving slower than this counts as still [rad/s]
-STILL_JOINT_SPEED_RADPS = 0.02
 #: a frame this far from its neighbours' midpoint is a misdetection, at least [m]
 MISDETECTION_FLOOR_M = 0.01
 #: frames needed for any camera figure
 MIN_FRAMES = 10
-#: disjoint still pairs needed for a noise figure
-MIN_STILL_PAIRS = 8
+#: frames per window of the noise figure: a held cube's offset from the fingertips
+#: drifts over a carry (slips at goal switches), not within a second
+WINDOW_FRAMES = 10
+#: degrees of freedom (known-pose frames less one per window) needed for a noise figure
+MIN_STILL_DOF = 8
 
 
 class IdentifyError(TrifingerHrlError, ValueError):
@@ -114,7 +121,10 @@ class _Frames:
     seen_step: np.ndarray  # (F,) time index at which the frame first appeared
     stamp_s: np.ndarray  # (F,) its timestamp
     position_m: np.ndarray  # (F, 3)
-    still: np.ndarray  # (F,) every joint still around the frame's capture
+    #: (F, 3) the cube's position less what is known of it: itself while it rests
+    #: (approach), less the tip centroid while carried; NaN in the other phases
+    residual_m: np.ndarray
+    run: np.ndarray  # (F,) the phase run each frame belongs to (a new one per change)
     gaps_s: np.ndarray  # lengths of the runs without a usable frame ≥ 2 periods [s]
 
 
@@ -176,14 +186,23 @@ def _frames(log: dict[str, np.ndarray]) -> _Frames:
     new = np.ones(len(rows), dtype=bool)
     new[1:] = stamp[rows[1:]] != stamp[rows[:-1]]
     rows = rows[new]
-    speed = np.abs(np.asarray(log["robot_velocity"], dtype=float)).max(axis=1)
-    moving = np.concatenate([[0], np.cumsum(~(speed < STILL_JOINT_SPEED_RADPS))])  # NaN: moving
-    # the joints are still from the frame's capture (its timestamp on the robot's clock,
-    # and at least one frame period back) to the tick it was seen on
-    capture_step = np.minimum(np.round(stamp[rows] / robot.CONTROL_DT_S), t[rows] - 100)
-    first = np.searchsorted(t, capture_step)
-    still = moving[rows + 1] - moving[first] == 0
-    return _Frames(t[rows], stamp[rows], position[rows], still, _gaps(t, usable, stamp))
+    names = [str(name) for name in log["status_names"]]
+    phase = np.array([names[i] for i in log["status"][rows]]) if names else np.array([])
+    # the row of the frame's capture: its timestamp on the robot's clock, or the row
+    # one frame period before it was seen where the clocks disagree
+    capture = np.searchsorted(t, np.round(stamp[rows] / robot.CONTROL_DT_S))
+    capture = np.where(t[np.minimum(capture, len(t) - 1)] <= t[rows], capture, rows)
+    capture = np.clip(np.minimum(capture, rows), 0, len(t) - 1)
+    q = np.asarray(log["robot_position"], dtype=float)[capture]
+    residual = np.full((len(rows), 3), np.nan)
+    resting = phase == Phase.APPROACH.value
+    residual[resting] = position[rows][resting]
+    carried = (phase == Phase.CARRY.value) & np.isfinite(q).all(axis=1)
+    if carried.any():
+        centroid = ClosedFormKinematics().tip_positions(q[carried]).mean(axis=1)
+        residual[carried] = position[rows][carried] - centroid
+    run = np.cumsum(np.r_[True, phase[1:] != phase[:-1]]) if len(rows) else np.zeros(0, int)
+    return _Frames(t[rows], stamp[rows], position[rows], residual, run, _gaps(t, usable, stamp))
 
 
 def _gaps(t: np.ndarray, usable: np.ndarray, stamp: np.ndarray) -> np.ndarray:
@@ -235,30 +254,27 @@ def _misdetections(frames: list[_Frames]) -> tuple[list[np.ndarray], np.ndarray]
 
 
 def _noise(frames: list[_Frames], outliers: list[np.ndarray]) -> tuple[Estimate, ...]:
-    """σ per axis from disjoint pairs of consecutive still, well-detected frames."""
+    """σ per axis from windows of ``WINDOW_FRAMES`` well-detected frames of one phase run,
+    over which the residual is constant but for the noise: ``Σ (r − r̄)² / σ² ~ χ²``
+    with ``Σ (m − 1)`` degrees of freedom over windows of ``m`` frames."""
     from scipy import stats
 
-    differences = []
+    sum_squares, dof = np.zeros(3), 0
     for f, marked in zip(frames, outliers, strict=True):
-        good = f.still & ~marked
-        k = 0
-        while k + 1 < len(good):
-            if good[k] and good[k + 1]:
-                differences.append(f.position_m[k + 1] - f.position_m[k])
-                k += 2  # disjoint pairs: independent differences
-            else:
-                k += 1
-    n = len(differences)
-    if n < MIN_STILL_PAIRS:
-        reason = f"{n} pairs of still frames, fewer than {MIN_STILL_PAIRS}"
-        return tuple(Estimate.missing("m", reason, n) for _ in range(3))
-    d = np.array(differences)
-    sum_squares = (d**2).sum(axis=0)  # Σ d² / 2σ² ~ χ²ₙ
-    high_q, low_q = stats.chi2.ppf([0.025, 0.975], n)
+        known = np.isfinite(f.residual_m).all(axis=1) & ~marked
+        for run in np.unique(f.run[known]):
+            residual = f.residual_m[known & (f.run == run)]
+            for start in range(0, len(residual), WINDOW_FRAMES):
+                r = residual[start : start + WINDOW_FRAMES]
+                if len(r) >= 2:
+                    sum_squares += ((r - r.mean(axis=0)) ** 2).sum(axis=0)
+                    dof += len(r) - 1
+    if dof < MIN_STILL_DOF:
+        reason = f"{dof} degrees of freedom in known-pose frames, fewer than {MIN_STILL_DOF}"
+        return tuple(Estimate.missing("m", reason, dof) for _ in range(3))
+    high_q, low_q = stats.chi2.ppf([0.025, 0.975], dof)
     return tuple(
-        Estimate(
-            math.sqrt(s / (2 * n)), math.sqrt(s / (2 * low_q)), math.sqrt(s / (2 * high_q)), "m", n
-        )
+        Estimate(math.sqrt(s / dof), math.sqrt(s / low_q), math.sqrt(s / high_q), "m", dof)
         for s in sum_squares
     )
 
