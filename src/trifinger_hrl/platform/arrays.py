@@ -47,12 +47,22 @@ class RobotObservations(RobotStates):
 
     @classmethod
     def from_observation(cls, robot_observation) -> RobotObservations:
+        """One row from an official robot observation; push sensors it lacks are NaN."""
+        tip_force = getattr(robot_observation, "tip_force", None)
         return cls(
             np.asarray(robot_observation.position, dtype=float)[None],
             np.asarray(robot_observation.velocity, dtype=float)[None],
             np.asarray(robot_observation.torque, dtype=float)[None],
-            np.asarray(robot_observation.tip_force, dtype=float)[None],
+            np.full((1, robot.N_FINGERS), np.nan)
+            if tip_force is None
+            else np.asarray(tip_force, dtype=float)[None],
         )
+
+    @classmethod
+    def lost(cls, n: int = 1) -> RobotObservations:
+        """Observations that carry nothing (NaN): an unreadable robot observation."""
+        nan = np.full((n, robot.N_JOINTS), np.nan)
+        return cls(nan, nan.copy(), nan.copy(), np.full((n, robot.N_FINGERS), np.nan))
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,9 @@ The episode loop (``runtime.batch.BatchLoop``) drives array platforms: ``step(to
 
 On the robot, time does not wait: ``step`` returns the time index the robot is at,
 which may be later than the loop's tick (the loop counts such late ticks). A camera
-observation that cannot be read becomes ``CameraFrames.lost()`` (the safety layer
-holds on it). The official observation objects of the last step stay available
+observation and a robot observation that cannot be read become ``CameraFrames.lost()``
+and ``RobotObservations.lost()`` (the safety layer holds on them); a missing push sensor
+reading is NaN. The official observation objects of the last step stay available
 (``robot_observation_obj``, ``camera_observation_obj``) for a policy that reads them.
 """
 
@@ -57,7 +58,10 @@ class FrontendBatch:
         start = time.perf_counter()
         self.robot_observation_obj = observation = self.official.get_robot_observation(t)
         self.official_s += time.perf_counter() - start
-        return RobotObservations.from_observation(observation)
+        try:
+            return RobotObservations.from_observation(observation)
+        except (AttributeError, TypeError, ValueError):
+            return RobotObservations.lost()  # the safety layer holds on it
 
     def camera_observation(self, t: int) -> CameraFrames:
         """What the policy sees (with a ``RandomizedPlatform``'s noise)."""
