@@ -85,6 +85,14 @@ class CameraFrames:
         )
 
     @classmethod
+    def read(cls, camera_observation) -> CameraFrames:
+        """``from_observation``, or ``lost()`` where the observation cannot be read."""
+        try:
+            return cls.from_observation(camera_observation)
+        except (AttributeError, TypeError, ValueError, IndexError):
+            return cls.lost()
+
+    @classmethod
     def lost(cls, n: int = 1) -> CameraFrames:
         """Frames that carry no pose (NaN, confidence 0): an unreadable camera observation."""
         return cls(np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.zeros(n), np.zeros(n))

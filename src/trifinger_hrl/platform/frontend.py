@@ -68,7 +68,7 @@ class FrontendBatch:
         start = time.perf_counter()
         self.camera_observation_obj = observation = self.official.get_camera_observation(t)
         self.official_s += time.perf_counter() - start
-        self._frames = _frames(observation)
+        self._frames = CameraFrames.read(observation)
         return self._frames
 
     def true_camera_observation(self, t: int) -> CameraFrames:
@@ -78,11 +78,4 @@ class FrontendBatch:
         start = time.perf_counter()
         observation = self._true_camera(t)
         self.official_s += time.perf_counter() - start
-        return _frames(observation)
-
-
-def _frames(camera_observation) -> CameraFrames:
-    try:
-        return CameraFrames.from_observation(camera_observation)
-    except (AttributeError, TypeError, ValueError, IndexError):
-        return CameraFrames.lost()
+        return CameraFrames.read(observation)

@@ -230,10 +230,7 @@ class SafetyLayer:
     ) -> JointCommand:
         """A safe command for the next tick of a one-episode layer, from the official
         observation objects and a policy that answers them; never raises."""
-        try:
-            camera = CameraFrames.from_observation(camera_observation)
-        except (AttributeError, TypeError, ValueError, IndexError):
-            camera = CameraFrames.lost()
+        camera = CameraFrames.read(camera_observation)
         act_batch = one_episode_act(act, robot_observation, camera_observation)
         robots = RobotStates.from_observation(robot_observation)
         return self.command_batch(t, robots, camera, act_batch).command()
