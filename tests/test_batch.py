@@ -160,21 +160,19 @@ def test_hold_policy_has_no_batch():
 
 
 def test_grasp_qps_solved_together_equal_those_solved_alone():
-    from trifinger_hrl.control.grasp_qp import GraspForceQP
+    from trifinger_hrl.control.grasp_qp import GraspForceQP, solve_grasp_forces
 
     qp = GraspForceQP()
     rng = np.random.default_rng(3)
     normals = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
-    centres = rng.uniform(-0.05, 0.05, (4, 3)) + [0.0, 0.0, 0.06]
-    contacts = centres[:, None, :] - 0.0325 * normals + rng.normal(0.0, 0.003, (4, 3, 3))
+    arms = -0.0325 * normals + rng.normal(0.0, 0.003, (4, 3, 3))
     wrenches = np.concatenate([rng.normal([0, 0, 0.92], 0.2, (4, 3)), np.zeros((4, 3))], axis=1)
-    forces, residuals = qp.solve_batch(
-        contacts, np.tile(normals, (4, 1, 1)), centres, wrenches, [qp.constraints(normals)] * 4
-    )
+    problems = [qp.problem(arms[k], normals) for k in range(4)]
+    forces = solve_grasp_forces(problems, wrenches)
     for k in range(4):
-        alone = qp.solve(contacts[k], normals, centres[k], wrenches[k])
-        np.testing.assert_array_equal(forces[k], alone.forces_world_N)
-        assert residuals[k] == alone.residual
+        alone = solve_grasp_forces([problems[k]], wrenches[k][None])[0]
+        np.testing.assert_array_equal(forces[k], alone)
+        assert not np.array_equal(forces[k], forces[(k + 1) % 4])  # each its own grasp
 
 
 def test_mujoco_jobs_are_grouped_into_lockstep_batches():

@@ -189,6 +189,27 @@ def test_feasible_wrench_is_met_inside_the_cones(wrench):
         assert tangential <= np.sqrt(2) * config.friction_coefficient * normal_part + 1e-7
 
 
+def test_the_prepared_qp_solves_what_qpsolvers_solves():
+    """One grasp's problem, built once, against ``qpsolvers.solve_qp`` built from scratch
+    (the textbook form: minimise ½ fᵀ H f + gᵀ f subject to A f ≤ b)."""
+    import qpsolvers
+
+    qp = GraspForceQP()
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        arms = POINTS - CENTER + rng.normal(0.0, 0.004, (3, 3))
+        wrench = np.concatenate([rng.normal([0.0, 0.0, 0.92], 0.4), rng.normal(0.0, 0.01, 3)])
+        problem = qp.problem(arms, INWARD)
+        weighted = grasp_matrix(arms, np.zeros(3)) / np.array([1, 1, 1] + [0.0325] * 3)[:, None]
+        hessian = weighted.T @ weighted + qp.config.regularisation * np.eye(9)
+        gradient = -weighted.T @ (wrench / np.array([1, 1, 1] + [0.0325] * 3))
+        a_ineq, b_ineq = qp.constraints(INWARD)
+        expected = qpsolvers.solve_qp(hessian, gradient, a_ineq, b_ineq, solver="daqp")
+        got = qp.solve(CENTER + arms, INWARD, CENTER, wrench).forces_world_N
+        # ε = 1e-9 leaves the minimiser flat to ~1e-7 N along the squeeze directions
+        np.testing.assert_allclose(got.ravel(), expected, atol=1e-6)
+
+
 def test_infeasible_wrench_gives_best_effort_and_flag():
     qp = GraspForceQP()
     result = qp.solve(POINTS, INWARD, CENTER, np.array([0.0, 0.0, 50.0, 0.0, 0.0, 0.0]))

@@ -1,4 +1,4 @@
-"""Fingertip forces that produce a desired cube wrench: a small QP (daqp via qpsolvers).
+"""Fingertip forces that produce a desired cube wrench: a small QP (daqp).
 
 With contact points ``p_i`` (world), the cube centre ``c`` and the force ``f_i``
 that finger ``i`` applies to the cube, the wrench on the cube is ``w = G f`` with
@@ -16,14 +16,23 @@ finger presses against (``unopposed``: no normal within ``OPPOSED_COS`` of ``−
 gets the smaller ``f_min``: whatever it presses must be held by the others' friction,
 which then cannot hold the cube's weight. The constraints are always feasible,
 so the QP always returns forces; ``feasible`` says whether ``G f = w`` was met.
+
+Only the wrench changes while a grasp holds: the lever arms ``p_i − c`` are the
+fingertips' fixed offsets from the cube's centre. So everything else (``G``, the
+Hessian ``(WG)ᵀWG + εI``, the map from ``w`` to the gradient ``−(WG)ᵀW w``, the
+inequalities) is built once per grasp (``GraspProblem``), and a solve at 100 Hz is
+one matrix-vector product and one call of daqp's own ``solve``. (``qpsolvers.solve_qp``
+gives the same solution but builds and checks its problem on every call: about two
+thirds of a solve's time in the 1 kHz loop; ``tests/test_control.py`` checks the two agree.)
 """
 
 from __future__ import annotations
 
+from ctypes import c_int
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
-import qpsolvers
 
 from trifinger_hrl import robot
 
@@ -139,56 +148,65 @@ class GraspForceQP:
             bounds.append([-f_min[i], cfg.max_normal_force_N, 0, 0, 0, 0])
         return np.vstack(rows), np.concatenate(bounds).astype(float)
 
+    def problem(self, lever_arms_m: np.ndarray, inward_normals: np.ndarray) -> GraspProblem:
+        """The QP of one grasp: contacts at ``lever_arms_m`` (3, 3) from the cube's centre
+        [m], pressing along ``inward_normals`` (3, 3); only the wrench is left open."""
+        cfg = self.config
+        normals = np.asarray(inward_normals, dtype=float)
+        arms = np.asarray(lever_arms_m, dtype=float)
+        grasp = grasp_matrices(arms[None], np.zeros((1, 3)))[0]
+        weights = 1.0 / np.array([1.0, 1.0, 1.0] + [cfg.lever_m] * 3)
+        weighted = grasp * weights[:, None]  # W G
+        a_ineq, upper = self.constraints(normals)
+        return GraspProblem(
+            grasp=grasp,
+            hessian=weighted.T @ weighted + cfg.regularisation * np.eye(9),
+            gradient_of_wrench=-(weighted.T * weights),  # −(WG)ᵀ W
+            a_ineq=a_ineq,
+            upper=upper,
+            lower=np.full(len(upper), -1e30),  # daqp's "no lower bound"
+            sense=np.zeros(len(upper), dtype=c_int),  # every row an inequality
+            squeeze_N=(normals * self.min_normal_forces_N(normals)[:, None]).ravel(),
+        )
+
     def solve(
         self,
         contact_points_world: np.ndarray,
         inward_normals: np.ndarray,
         cube_center_world: np.ndarray,
         desired_wrench: np.ndarray,
-        constraints: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> GraspForces:
-        """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility.
+        """Forces for ``desired_wrench = [F (N), τ (N·m)]``; never raises on infeasibility."""
+        arms = np.asarray(contact_points_world, float) - np.asarray(cube_center_world, float)
+        problem = self.problem(arms, inward_normals)
+        wrench = np.asarray(desired_wrench, dtype=float)
+        forces = solve_grasp_forces([problem], wrench[None])[0]
+        residual = float(np.linalg.norm(problem.grasp @ forces.ravel() - wrench))
+        return GraspForces(forces, residual, residual <= self.config.wrench_tolerance)
 
-        ``constraints``: ``self.constraints(inward_normals)``, if the caller has it.
-        """
-        normals = np.asarray(inward_normals, dtype=float)
-        forces, residual = self.solve_batch(
-            np.asarray(contact_points_world, dtype=float)[None],
-            normals[None],
-            np.asarray(cube_center_world, dtype=float)[None],
-            np.asarray(desired_wrench, dtype=float)[None],
-            [constraints or self.constraints(normals)],
+
+@dataclass(frozen=True)
+class GraspProblem:
+    """Everything of one grasp's QP but the wrench (``GraspForceQP.problem``)."""
+
+    grasp: np.ndarray  # G (6, 9): stacked forces [N] → wrench [N, N·m]
+    hessian: np.ndarray  # (WG)ᵀ WG + ε I (9, 9)
+    gradient_of_wrench: np.ndarray  # −(WG)ᵀ W (9, 6): the gradient is this times w
+    a_ineq: np.ndarray  # A (30, 9) of A f ≤ upper
+    upper: np.ndarray  # (30,)
+    lower: np.ndarray  # (30,) −1e30: none
+    sense: np.ndarray  # (30,) daqp's constraint kinds (0: inequality)
+    squeeze_N: np.ndarray  # (9,) the fallback: each finger at its least normal force
+
+
+def solve_grasp_forces(problems: list[GraspProblem], wrenches: np.ndarray) -> np.ndarray:
+    """Forces (B, 3, 3) [N] of B grasps for their wrenches (B, 6) [N, N·m], one daqp solve
+    each; a grasp whose solve fails (numerically) gets its pure squeeze."""
+    forces = np.empty((len(problems), 9))
+    for k, problem in enumerate(problems):
+        gradient = problem.gradient_of_wrench @ wrenches[k]
+        solution, _, exitflag, _ = daqp.solve(
+            problem.hessian, gradient, problem.a_ineq, problem.upper, problem.lower, problem.sense
         )
-        return GraspForces(
-            forces[0], float(residual[0]), bool(residual[0] <= self.config.wrench_tolerance)
-        )
-
-    def solve_batch(
-        self,
-        contact_points_world: np.ndarray,
-        inward_normals: np.ndarray,
-        cube_center_world: np.ndarray,
-        desired_wrench: np.ndarray,
-        constraints: list[tuple[np.ndarray, np.ndarray]],
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``solve`` for B grasps at once: forces (B, 3, 3) [N] and residuals (B,).
-
-        Inputs are (B, 3, 3), (B, 3, 3), (B, 3), (B, 6) and the B grasps' ``constraints``;
-        the QPs are built together and solved one by one (daqp).
-        """
-        grasp = grasp_matrices(contact_points_world, cube_center_world)
-        divisor = np.array([1.0, 1.0, 1.0] + [self.config.lever_m] * 3)
-        weighted = grasp / divisor[:, None]
-        target = desired_wrench / divisor
-        weighted_t = weighted.swapaxes(1, 2)
-        hessians = weighted_t @ weighted + self.config.regularisation * np.eye(9)
-        gradients = -(weighted_t @ target[:, :, None])[:, :, 0]
-        forces = np.empty((len(grasp), 9))
-        for k, (a_ineq, b_ineq) in enumerate(constraints):
-            solution = qpsolvers.solve_qp(hessians[k], gradients[k], a_ineq, b_ineq, solver="daqp")
-            if solution is None:  # numerical failure: fall back to pure squeezing
-                normals = inward_normals[k]
-                solution = (normals * self.min_normal_forces_N(normals)[:, None]).ravel()
-            forces[k] = solution
-        residual = np.linalg.norm((grasp @ forces[:, :, None])[:, :, 0] - desired_wrench, axis=1)
-        return forces.reshape(-1, 3, 3), residual
+        forces[k] = solution if exitflag > 0 else problem.squeeze_N
+    return forces.reshape(-1, 3, 3)

@@ -36,6 +36,7 @@ BATCH_OF_ONE = "mujoco-batch-1"  # bench backends' row for the batched loop with
 
 @dataclass(frozen=True)
 class TickTimes:
+    mean_us: float
     median_us: float
     p99_us: float
     max_us: float
@@ -43,7 +44,9 @@ class TickTimes:
     @classmethod
     def of(cls, seconds: np.ndarray) -> TickTimes:
         us = seconds * 1e6
-        return cls(float(np.median(us)), float(np.percentile(us, 99)), float(us.max()))
+        return cls(
+            float(us.mean()), float(np.median(us)), float(np.percentile(us, 99)), float(us.max())
+        )
 
 
 @dataclass(frozen=True)
@@ -54,22 +57,29 @@ class BenchResult:
     simulator_step: TickTimes
 
     @property
+    def mean_ratio(self) -> float:
+        return self.policy_tick.mean_us / self.simulator_step.mean_us
+
+    @property
     def median_ratio(self) -> float:
         return self.policy_tick.median_us / self.simulator_step.median_us
 
     def table(self) -> str:
         rows = [
             f"bench: policy '{self.policy}', {self.ticks} ticks",
-            f"{'':22s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
+            f"{'':22s}{'mean [us]':>10s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
         ]
         for name, times in (
             ("control tick", self.policy_tick),
             ("simulator step", self.simulator_step),
         ):
             rows.append(
-                f"{name:22s}{times.median_us:12.1f}{times.p99_us:10.1f}{times.max_us:10.0f}"
+                f"{name:22s}{times.mean_us:10.1f}{times.median_us:12.1f}{times.p99_us:10.1f}"
+                f"{times.max_us:10.0f}"
             )
-        rows.append(f"ratio control/simulator (median): {self.median_ratio:.3f}")
+        rows.append(
+            f"ratio control/simulator: mean {self.mean_ratio:.3f}, median {self.median_ratio:.3f}"
+        )
         return "\n".join(rows)
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from trifinger_hrl import robot
+from trifinger_hrl.flags import any_true
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotObservations
 from trifinger_hrl.platform.command import clip_joint_targets, clip_torque
 from trifinger_hrl.platform.safety import SafetyConfig, SafetyLayer
@@ -182,7 +183,8 @@ class BatchLoop:
                 self.skipped_steps += t - k
             self.cube_pos_world_m[k : last + 1] = platform.true_camera_observation(t).position_m
             saturated = np.abs(robots.torque_Nm) >= SATURATED_TORQUE_NM
-            self.saturated_ticks += saturated.reshape(n, robot.N_FINGERS, 3).any(axis=2)
+            if any_true(saturated):
+                self.saturated_ticks += saturated.reshape(n, robot.N_FINGERS, 3).any(axis=2)
             self.ticks += 1
             safe = None
             if t + 1 < n_steps:

@@ -35,7 +35,13 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.cube_estimate import CubeEstimateConfig, CubeStateEstimator
-from trifinger_hrl.control.grasp_qp import GraspForceQP, GraspQPConfig, unopposed
+from trifinger_hrl.control.grasp_qp import (
+    GraspForceQP,
+    GraspProblem,
+    GraspQPConfig,
+    solve_grasp_forces,
+    unopposed,
+)
 from trifinger_hrl.control.joint_control import (
     TipImpedanceGains,
     task_space_torque,
@@ -170,7 +176,7 @@ class GraspAndCarry:
         self._min_normal_N = np.zeros((n, 3))  # the QP's least normal force per finger
         #: (N, 3) the grasp's lone finger: its contact normal has no opposite one
         self.unopposed_fingers = np.zeros((n, 3), dtype=bool)
-        self._constraints: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n
+        self._qp_problems: list[GraspProblem | None] = [None] * n  # each grasp's QP
         self._leg_start = np.zeros((n, 3, 3, 3))  # approach legs: [episode, leg, finger, xyz]
         self._leg_end = np.zeros((n, 3, 3, 3))
         self._leg_begin_s = np.zeros((n, 3))
@@ -323,7 +329,7 @@ class GraspAndCarry:
         self._normals[i] = -outward
         self._min_normal_N[i] = self.qp.min_normal_forces_N(-outward)
         self.unopposed_fingers[i] = unopposed(-outward)
-        self._constraints[i] = self.qp.constraints(self._normals[i])
+        self._qp_problems[i] = self.qp.problem(self._tip_offsets[i], self._normals[i])
         self._grasp_offset_set[i] = False
 
     def _start_carry(self, i: int, time_s: float) -> None:
@@ -456,7 +462,7 @@ class GraspAndCarry:
         tip_ref = cube_target[:, None, :] + offsets
         position_mode = self._position_mode
         if t >= self._earliest_qp_t:
-            self._solve_qp(c, t, q, all_jacobians, cube_est, offsets, ref_acc)
+            self._solve_qp(c, t, q, all_jacobians, ref_acc)
         if not position_mode:
             jacobians = all_jacobians[c]
             tip_vel = tip_velocities(jacobians, dq)
@@ -478,7 +484,7 @@ class GraspAndCarry:
         q_ref = q + apply_blocks(self._dls[c], tip_ref - tips)
         return self._force_torque[c] + gravity, q_ref
 
-    def _solve_qp(self, c, t, q, all_jacobians, cube_est, offsets, ref_acc) -> None:
+    def _solve_qp(self, c, t, q, all_jacobians, ref_acc) -> None:
         """Grasp forces (and, in position mode, DLS matrices and Jᵀf) of the episodes of
         ``c`` whose QP is due at tick ``t``; the rows of the other arrays are ``c``'s."""
         due = t >= self._qp_due_t[c]
@@ -487,13 +493,8 @@ class GraspAndCarry:
             fresh = episodes[due]
             accelerations = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
             wrenches = np.concatenate([accelerations, np.zeros_like(accelerations)], axis=1)
-            centres = cube_est[due]
-            self._forces[fresh], _ = self.qp.solve_batch(
-                centres[:, None, :] + offsets[due],
-                self._normals[fresh],
-                centres,
-                wrenches,
-                [self._constraints[i] for i in fresh],
+            self._forces[fresh] = solve_grasp_forces(
+                [self._qp_problems[i] for i in fresh], wrenches
             )
             self._qp_due_t[fresh] = t + self.config.qp_period_ticks
             if self._position_mode:
