@@ -199,7 +199,6 @@ def test_the_prepared_qp_solves_what_qpsolvers_solves():
     for _ in range(20):
         arms = POINTS - CENTER + rng.normal(0.0, 0.004, (3, 3))
         wrench = np.concatenate([rng.normal([0.0, 0.0, 0.92], 0.4), rng.normal(0.0, 0.01, 3)])
-        problem = qp.problem(arms, INWARD)
         weighted = grasp_matrix(arms, np.zeros(3)) / np.array([1, 1, 1] + [0.0325] * 3)[:, None]
         hessian = weighted.T @ weighted + qp.config.regularisation * np.eye(9)
         gradient = -weighted.T @ (wrench / np.array([1, 1, 1] + [0.0325] * 3))
