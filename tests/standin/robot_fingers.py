@@ -13,6 +13,9 @@ A real robot's habits, each switched on by an environment variable:
     the robot repeats the previous action for ``N`` steps and the index jumps.
 ``TRIFINGER_STANDIN_CAMERA_CLOCK_S=OFFSET``
     the camera's clock runs ``OFFSET`` seconds apart from the robot's.
+``TRIFINGER_STANDIN_LATENCY_STEPS=N``
+    command latency: each action reaches the motors ``N`` steps after it was
+    appended (until then the first action is applied).
 ``TRIFINGER_STANDIN_FLAWS="dropouts,misdetect,heavy,noise"`` (any subset)
     ``dropouts``: two 1 s tracking dropouts (confidence 0, pose frozen), at 30 s
     and 75 s; ``misdetect``: 2 % of frames 3 cm off in a random horizontal
@@ -25,6 +28,7 @@ A real robot's habits, each switched on by an environment variable:
 """
 
 import atexit
+import collections
 import os
 
 import numpy as np
@@ -129,6 +133,8 @@ class TriFingerPlatformWithObjectFrontend:
         self._static = os.environ.get("TRIFINGER_STANDIN_STATIC") == "1"
         self._late = _parse_late(os.environ.get("TRIFINGER_STANDIN_LATE", ""))
         self._clock_offset_s = float(os.environ.get("TRIFINGER_STANDIN_CAMERA_CLOCK_S", "0"))
+        self._latency_steps = int(os.environ.get("TRIFINGER_STANDIN_LATENCY_STEPS", "0"))
+        self._in_flight = collections.deque()  # actions not yet at the motors
         flaws = _parse_flaws(os.environ.get("TRIFINGER_STANDIN_FLAWS", ""))
         self._tracker = _Tracker(flaws, int(os.environ.get("TRIFINGER_STANDIN_SEED", "0")))
         self._poses_file = os.environ.get("TRIFINGER_STANDIN_TRUE_POSES")
@@ -166,9 +172,16 @@ class TriFingerPlatformWithObjectFrontend:
         )
         self.n_unsafe += int(unsafe or not limits_ok or targets.size not in (0, 9))
         for _ in range(self._late.get(self._t, 0)):  # the user was late: repeat the last one
-            self._step(self._previous)
+            self._step(self._delayed(self._previous))
         self._previous = action
-        return self._step(action)
+        return self._step(self._delayed(action))
+
+    def _delayed(self, action):
+        """The action that reaches the motors now: the one appended ``N`` steps ago."""
+        if not self._in_flight:
+            self._in_flight.extend([action] * self._latency_steps)
+        self._in_flight.append(action)
+        return self._in_flight.popleft()
 
     def _step(self, action):
         if self._static:

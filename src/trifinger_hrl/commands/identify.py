@@ -1,9 +1,11 @@
-"""``trifinger-hrl identify``: the camera's and the tracker's figures from tick logs."""
+"""``trifinger-hrl identify``: the camera, the tracker, the motors and the cube, from
+tick logs."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 
@@ -15,14 +17,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from trifinger_hrl.atomic import write_text_atomic
     from trifinger_hrl.diagnostics.identify import identify
+    from trifinger_hrl.diagnostics.identify_cube import cube_mass
+    from trifinger_hrl.diagnostics.identify_motors import identify_motors
     from trifinger_hrl.runtime.tick_log import load_tick_log
 
     logs = [load_tick_log(path) for path in args.logs]  # every log readable before any work
-    found = identify(logs)
+    tracker = identify(logs)
+    motors = identify_motors(logs)
+    mass = cube_mass(logs)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "identify.json", json.dumps(found.as_dict(), indent=2) + "\n")
-    write_text_atomic(out / "identify.md", found.markdown())
-    print(found.markdown(), end="")
+    found = {"tracker": tracker.as_dict(), "motors": asdict(motors), "cube_mass_kg": asdict(mass)}
+    markdown = (
+        tracker.markdown()
+        + "\n"
+        + motors.markdown()
+        + "\n## The cube\n\n"
+        + f"Mass from the still grasp's force balance [g]: {mass.text(1e3, 1)}.\n"
+    )
+    write_text_atomic(out / "identify.json", json.dumps(found, indent=2) + "\n")
+    write_text_atomic(out / "identify.md", markdown)
+    print(markdown, end="")
     print(f"written: {out / 'identify.md'}, identify.json")
     return 0

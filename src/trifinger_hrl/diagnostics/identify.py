@@ -145,8 +145,8 @@ def identify(logs: Sequence[dict[str, np.ndarray]]) -> TrackerIdentity:
         period = Estimate.missing("s", reason, n_frames)
         delay = Estimate.missing("s", reason, n_frames)
     else:
-        period = _median_estimate(periods, "s")
-        delay = _median_estimate(delays, "s")
+        period = median_estimate(periods, "s")
+        delay = median_estimate(delays, "s")
     outliers, sizes = _misdetections(frames)
     noise = _noise(frames, outliers)
     checked = sum(max(len(f.seen_step) - 2, 0) for f in frames)
@@ -159,13 +159,13 @@ def identify(logs: Sequence[dict[str, np.ndarray]]) -> TrackerIdentity:
         noise_std_m=noise,
         misdetection_rate=_rate(int(sum(o.sum() for o in outliers)), checked),
         misdetection_size_m=(
-            _median_estimate(sizes, "m")
+            median_estimate(sizes, "m")
             if len(sizes) >= 3
             else Estimate.missing("m", f"{len(sizes)} misdetections, fewer than 3", len(sizes))
         ),
         dropouts=len(gaps),
         dropout_mean_s=(
-            _mean_estimate(gaps, "s")
+            mean_estimate(gaps, "s")
             if len(gaps) >= 2
             else Estimate.missing("s", f"{len(gaps)} dropouts, fewer than 2", len(gaps))
         ),
@@ -279,7 +279,7 @@ def _noise(frames: list[_Frames], outliers: list[np.ndarray]) -> tuple[Estimate,
     )
 
 
-def _median_estimate(values: np.ndarray, unit: str) -> Estimate:
+def median_estimate(values: np.ndarray, unit: str) -> Estimate:
     from scipy import stats
 
     values = np.asarray(values, dtype=float)
@@ -293,7 +293,7 @@ def _median_estimate(values: np.ndarray, unit: str) -> Estimate:
     return Estimate(float(np.median(values)), interval.low, interval.high, unit, len(values))
 
 
-def _mean_estimate(values: np.ndarray, unit: str) -> Estimate:
+def mean_estimate(values: np.ndarray, unit: str) -> Estimate:
     from scipy import stats
 
     values = np.asarray(values, dtype=float)
