@@ -128,6 +128,17 @@ def test_the_command_writes_the_report_and_refuses_a_missing_log(tmp_path, capsy
     assert main(["identify", str(tmp_path / "run_log.npz"), "--out", str(tmp_path / "id")]) == 0
     assert "| frame period [ms] | 100.0" in (tmp_path / "id" / "identify.md").read_text()
     assert (tmp_path / "id" / "identify.json").is_file()
+    # no torques in this log: the motors and the mass are not identifiable, and the
+    # ranges keep the training ones for them, but take the camera's delay
+    from trifinger_hrl.platform.randomized import TRAINING_RANDOMIZATION, load_ranges
+
+    report = (tmp_path / "id" / "identify.md").read_text()
+    assert "latency beyond the loop's one tick [ms]: not identifiable" in report
+    ranges = load_ranges(tmp_path / "id" / "dr.json")
+    assert ranges.camera_delay_steps == (DELAY_STEPS - 10, DELAY_STEPS + 10)
+    assert ranges.cube_mass_scale == TRAINING_RANDOMIZATION.cube_mass_scale
+    assert ranges.latency_steps == TRAINING_RANDOMIZATION.latency_steps
+    assert "- cube_mass_scale: the training range" in report
     capsys.readouterr()
     assert main(["identify", str(tmp_path / "none.npz")]) == EXIT_BAD_INPUT
     assert "log not found" in capsys.readouterr().err

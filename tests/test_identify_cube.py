@@ -66,3 +66,10 @@ def test_nan_rows_split_windows_instead_of_entering_them():
     found = cube_mass([log])
     assert found.value == pytest.approx(0.094, rel=0.02)
     assert found.samples < 5 * (3_500 // WINDOW_TICKS)
+
+
+def test_torques_that_do_not_carry_the_cube_give_no_mass():
+    log = held_log()
+    log["robot_torque"][:] = 0.0  # a log without torque readings
+    found = cube_mass([log])
+    assert found.value is None and "not a positive mass" in found.not_identifiable

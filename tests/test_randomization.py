@@ -1,6 +1,7 @@
 """Domain randomization: draws stay in range and really change the simulator."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pybullet
@@ -147,5 +148,72 @@ def test_perturbed_episodes_draw_by_trajectory_seed():
     assert mass(3) != mass(4)
     low, high = PERTURBED_DYNAMICS.cube_mass_scale
     assert low * robot.CUBE_MASS_KG <= mass(5) <= high * robot.CUBE_MASS_KG
-    with pytest.raises(ValueError, match="unknown dynamics"):
+    with pytest.raises(ValueError, match="dynamics must be one of nominal, perturbed or a"):
         make_episode_platform("windy", 0)
+
+
+def test_a_ranges_file_reads_back_what_was_written(tmp_path):
+    from trifinger_hrl.evaluation.dynamics import episode_dynamics
+    from trifinger_hrl.platform.randomized import load_ranges, resolve_ranges
+
+    path = tmp_path / "dr.json"
+    ranges = dataclasses.replace(HOLDABLE_RANDOMIZATION, latency_steps=(2, 4))
+    path.write_text(ranges.to_json())
+    assert load_ranges(path) == ranges and resolve_ranges(str(path)) == ranges
+    assert resolve_ranges("holdable") == HOLDABLE_RANDOMIZATION
+    # each seed draws from the file's ranges, the same draw every time
+    first, again = episode_dynamics(str(path), 7), episode_dynamics(str(path), 7)
+    assert first == again and 2 <= first.latency_steps <= 4
+    assert episode_dynamics(str(path), 8) != first
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (None, "cannot read the ranges file"),
+        ("{not json", "not JSON"),
+        ("[1, 2]", "must hold a JSON object"),
+        ('{"cube_mass_scale": [1, 2]}', "fields missing: cube_friction_scale"),
+        ("EXTRA", "unknown: colour"),
+        ("MASS=[1.2, 0.8]", "cube_mass_scale must be a range"),
+        ('MASS="heavy"', "cube_mass_scale must be a [low, high] pair"),
+        ("LATENCY=[0.5, 2]", "latency_steps must be a [low, high] pair"),
+        ("NOISE=[0.001]", "position_noise_std_m must be a number"),
+    ],
+)
+def test_a_bad_ranges_file_gets_a_one_line_error_naming_it(tmp_path, text, message):
+    import json
+
+    from trifinger_hrl.platform.randomized import RangesFileError, load_ranges
+
+    path = tmp_path / "dr.json"
+    good = json.loads(TRAINING_RANDOMIZATION.to_json())
+    if text == "EXTRA":
+        text = json.dumps({**good, "colour": "red"})
+    elif text is not None and "=" in text and not text.startswith("{"):
+        key, value = text.split("=", 1)
+        field = {"MASS": "cube_mass_scale", "LATENCY": "latency_steps"}.get(
+            key, "position_noise_std_m"
+        )
+        text = json.dumps({**good, field: json.loads(value)})
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(RangesFileError, match=re.escape(message)) as error:
+        load_ranges(path)
+    assert str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+def test_evaluate_and_train_refuse_a_bad_ranges_file_before_any_episode(tmp_path, capsys):
+    from trifinger_hrl.cli import EXIT_BAD_INPUT, main
+
+    bad = tmp_path / "dr.json"
+    bad.write_text('{"cube_mass_scale": [1, 2]}')
+    args = ["--n", "1", "--no-replay", "--workers", "1", "--out", str(tmp_path / "e")]
+    assert main(["evaluate", "--dynamics", str(bad), *args]) == EXIT_BAD_INPUT
+    assert "fields missing" in capsys.readouterr().err
+    assert main(["evaluate", "--dynamics", "windy", *args]) == EXIT_BAD_INPUT
+    assert "or a ranges file" in capsys.readouterr().err
+    out = tmp_path / "run"
+    assert main(["train", "--dr-ranges", str(bad), "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "fields missing" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists() and not out.exists()

@@ -29,7 +29,7 @@ TINY = [
 
 
 def train(out, *args, wait=True):
-    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), *TINY, *args]
+    command = [str(BIN / "trifinger-hrl"), "train", "--out", str(out), *TINY, *map(str, args)]
     if not wait:
         # as from a terminal: a shell that started pytest in the background (nohup … &)
         # passes SIGINT on as ignored, and Python then installs no Ctrl-C handler
@@ -122,10 +122,19 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path):
 
 @pytest.mark.slow
 def test_train_on_mujoco_saves_a_loadable_model(tmp_path, trajectory):
+    from trifinger_hrl.platform.randomized import HOLDABLE_RANDOMIZATION, load_ranges
+
     out = tmp_path / "run"
-    proc = train(out, "--decisions", "3", "--backend", "mujoco")
+    ranges_file = tmp_path / "dr.json"  # randomized on a ranges file, as identify writes
+    ranges_file.write_text(HOLDABLE_RANDOMIZATION.to_json())
+    proc = train(out, "--decisions", "3", "--backend", "mujoco", "--dr", "--dr-ranges", ranges_file)
     assert proc.returncode == 0, proc.stderr
-    assert json.loads((out / "options.json").read_text())["backend"] == "mujoco"
+    options = json.loads((out / "options.json").read_text())
+    assert options["backend"] == "mujoco"
+    # the run keeps its own copy of the ranges, which a resume reads
+    assert options["dr_ranges"] == str(out / "dr_ranges.json")
+    ranges_file.unlink()
+    assert load_ranges(out / "dr_ranges.json") == HOLDABLE_RANDOMIZATION
     policy = load_policy(f"sac:{out / 'best_model.zip'}")
     result = run_episode(
         policy, trajectory, make_platform("mujoco"), 500, safety_config=SIMULATION_SAFETY

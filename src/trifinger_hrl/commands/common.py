@@ -57,7 +57,10 @@ def add_seed(parser: argparse.ArgumentParser, help: str = "first trajectory seed
 
 def add_dynamics(parser: argparse.ArgumentParser, help: str = "as evaluate's") -> None:
     parser.add_argument(
-        "--dynamics", choices=("nominal", "perturbed"), default="nominal", help=help
+        "--dynamics",
+        default="nominal",
+        metavar="{nominal,perturbed,FILE.json}",
+        help=help + "; FILE.json: each seed's draw from those ranges (identify's dr.json)",
     )
 
 

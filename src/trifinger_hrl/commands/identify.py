@@ -1,5 +1,5 @@
 """``trifinger-hrl identify``: the camera, the tracker, the motors and the cube, from
-tick logs."""
+tick logs, and randomization ranges around them (``dr.json``)."""
 
 from __future__ import annotations
 
@@ -19,12 +19,14 @@ def run(args: argparse.Namespace) -> int:
     from trifinger_hrl.diagnostics.identify import identify
     from trifinger_hrl.diagnostics.identify_cube import cube_mass
     from trifinger_hrl.diagnostics.identify_motors import identify_motors
+    from trifinger_hrl.diagnostics.identify_ranges import identified_ranges
     from trifinger_hrl.runtime.tick_log import load_tick_log
 
     logs = [load_tick_log(path) for path in args.logs]  # every log readable before any work
     tracker = identify(logs)
     motors = identify_motors(logs)
     mass = cube_mass(logs)
+    ranges, kept = identified_ranges(tracker, motors, mass)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     found = {"tracker": tracker.as_dict(), "motors": asdict(motors), "cube_mass_kg": asdict(mass)}
@@ -34,9 +36,14 @@ def run(args: argparse.Namespace) -> int:
         + motors.markdown()
         + "\n## The cube\n\n"
         + f"Mass from the still grasp's force balance [g]: {mass.text(1e3, 1)}.\n"
+        + "\n## Randomization ranges (`dr.json`)\n\n"
+        + "For `train --dr-ranges dr.json` and `evaluate --dynamics dr.json`. "
+        + "Kept from the training ranges:\n\n"
+        + "".join(f"- {note}\n" for note in kept)
     )
     write_text_atomic(out / "identify.json", json.dumps(found, indent=2) + "\n")
     write_text_atomic(out / "identify.md", markdown)
+    write_text_atomic(out / "dr.json", ranges.to_json())
     print(markdown, end="")
-    print(f"written: {out / 'identify.md'}, identify.json")
+    print(f"written: {out / 'identify.md'}, identify.json, dr.json")
     return 0

@@ -51,7 +51,15 @@ def cube_mass(logs: Sequence[dict[str, np.ndarray]]) -> Estimate:
             f"fewer than {MIN_WINDOWS}",
             len(samples),
         )
-    return mean_estimate(samples, "kg")
+    found = mean_estimate(samples, "kg")
+    if not found.low > 0.0:
+        return Estimate.missing(
+            "kg",
+            f"the force balance gives {found.value * 1e3:.0f} g, not a positive mass: "
+            "the measured torques do not carry the cube",
+            len(samples),
+        )
+    return found
 
 
 def _window_masses(log: dict[str, np.ndarray]) -> np.ndarray:

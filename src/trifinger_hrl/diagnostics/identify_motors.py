@@ -116,6 +116,10 @@ def identify_motors(logs: Sequence[dict[str, np.ndarray]]) -> MotorIdentity:
         missing = tuple(Estimate.missing("", reason, rows) for _ in JOINT_NAMES)
         return MotorIdentity(Estimate.missing("s", reason, blocks), missing, missing, missing, None)
     lag_ticks = _block_lags(regression)
+    if len(lag_ticks) < MIN_BLOCKS:
+        reason = f"{len(lag_ticks)} blocks whose fit depends on the lag, fewer than {MIN_BLOCKS}"
+        missing = tuple(Estimate.missing("", reason, rows) for _ in JOINT_NAMES)
+        return MotorIdentity(Estimate.missing("s", reason, blocks), missing, missing, missing, None)
     latency = median_estimate((lag_ticks - 1) * robot.CONTROL_DT_S, "s")
     best = int(np.median(lag_ticks))
     gains, low, high, residual = _gains_at(regression, best)
@@ -193,7 +197,10 @@ def _block_lags(regression: _Regression) -> np.ndarray:
         for lag in range(1, lags):
             residual = y - x[:, :, lag] @ _fit(x[:, :, lag], y)
             cost[:, lag] += np.bincount(block, residual**2, minlength=blocks)
-    return np.argmin(cost[_full(regression, blocks)], axis=1).astype(float)
+    cost = cost[_full(regression, blocks)]
+    # a block whose residual does not depend on the lag says nothing about it
+    telling = np.ptp(cost[:, 1:], axis=1) > 1e-9 * (1.0 + cost[:, 1:].min(axis=1))
+    return np.argmin(cost[telling], axis=1).astype(float)
 
 
 def _full(regression: _Regression, blocks: int) -> np.ndarray:

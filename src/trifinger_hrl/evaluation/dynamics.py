@@ -1,21 +1,56 @@
-"""The dynamics an evaluation runs on: the simulator's nominal one, or the perturbed draw
-of each trajectory seed (``platform.randomized.PERTURBED_DYNAMICS``)."""
+"""The dynamics an evaluation runs on: the simulator's nominal one, the perturbed draw of
+each trajectory seed (``platform.randomized.PERTURBED_DYNAMICS``), or the draw of each
+seed from a ranges file (``platform.randomized.load_ranges``; ``identify`` writes one)."""
 
 from __future__ import annotations
 
+from functools import lru_cache
+from pathlib import Path
+
 import numpy as np
 
-from trifinger_hrl.platform.randomized import PERTURBED_DYNAMICS, DynamicsSample
+from trifinger_hrl.platform.randomized import (
+    PERTURBED_DYNAMICS,
+    DynamicsRanges,
+    DynamicsSample,
+    RangesFileError,
+    load_ranges,
+)
 
 DYNAMICS = ("nominal", "perturbed")
 
 
+def check_dynamics(dynamics: str) -> str:
+    """``dynamics`` if it is a name of ``DYNAMICS`` or a readable ranges file (``.json``).
+
+    Raises:
+        RangesFileError: anything else, or a ranges file that cannot be read.
+    """
+    if dynamics in DYNAMICS:
+        return dynamics
+    if not dynamics.endswith(".json"):
+        raise RangesFileError(
+            f"dynamics must be one of {', '.join(DYNAMICS)} or a ranges file (.json), "
+            f"got {dynamics!r}"
+        )
+    _ranges_of(str(Path(dynamics).resolve()))
+    return dynamics
+
+
+@lru_cache(maxsize=8)
+def _ranges_of(path: str) -> DynamicsRanges:
+    return load_ranges(path)
+
+
 def episode_dynamics(dynamics: str, seed: int | None) -> DynamicsSample | None:
-    """The dynamics of the episode on trajectory ``seed``: None (nominal), or the
-    ``PERTURBED_DYNAMICS`` draw of that seed, the same for every policy and backend."""
+    """The dynamics of the episode on trajectory ``seed``: None (nominal), or the draw of
+    that seed from ``PERTURBED_DYNAMICS`` (``"perturbed"``) or from a ranges file, the
+    same for every policy and backend."""
     if dynamics == "nominal":
         return None
-    if dynamics == "perturbed":
-        rng = np.random.default_rng([seed if seed is not None else 0, 20211])
-        return PERTURBED_DYNAMICS.sample(rng)
-    raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
+    ranges = PERTURBED_DYNAMICS if dynamics == "perturbed" else None
+    if ranges is None:
+        check_dynamics(dynamics)
+        ranges = _ranges_of(str(Path(dynamics).resolve()))
+    rng = np.random.default_rng([seed if seed is not None else 0, 20211])
+    return ranges.sample(rng)

@@ -19,7 +19,7 @@ from tqdm import tqdm
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.analysis import cost_breakdown, segment_records
-from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
+from trifinger_hrl.evaluation.dynamics import check_dynamics, episode_dynamics
 from trifinger_hrl.evaluation.recovery import recovery_stats
 from trifinger_hrl.evaluation.replay import replay_log
 from trifinger_hrl.evaluation.report import EpisodeReport, EvaluationReport, Summary
@@ -43,7 +43,8 @@ from trifinger_hrl.task import Trajectory, paper_reward, parse_trajectory_json, 
 
 @dataclass(frozen=True)
 class EpisodeJob:
-    """One episode for a worker; ``dynamics`` is a name of ``DYNAMICS`` or an explicit draw."""
+    """One episode for a worker; ``dynamics`` is a name of ``DYNAMICS``, a ranges file or an
+    explicit draw."""
 
     index: int
     seed: int | None
@@ -238,8 +239,7 @@ def evaluate(
     replay re-simulates on PyBullet with nominal dynamics, so it cannot reproduce
     those runs. ``address``: a Ray cluster to run on (``parallel``).
     """
-    if dynamics not in DYNAMICS:
-        raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
+    check_dynamics(dynamics)
     check_backend(backend, simulators_only=True)
     replay = replay and replay_applies(dynamics, backend)
     load_policy(policy, settings)  # fail fast on bad input, before any process starts

@@ -17,7 +17,7 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.evaluation.dynamics import DYNAMICS, episode_dynamics
+from trifinger_hrl.evaluation.dynamics import check_dynamics, episode_dynamics
 from trifinger_hrl.planner.policies import load_policy, simulation_safety
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.runtime.batch import run_batch
@@ -70,8 +70,7 @@ def rollout(
         raise ValueError(
             f"episodes, batch and steps must be ≥ 1, got {episodes}, {batch}, {n_steps}"
         )
-    if dynamics not in DYNAMICS:
-        raise ValueError(f"unknown dynamics {dynamics!r}; known: {', '.join(DYNAMICS)}")
+    check_dynamics(dynamics)
     start = time.perf_counter()
     kinematics = ClosedFormKinematics()
     policies = {}  # one per batch size, reused (reset_batch starts its episodes afresh)

@@ -20,11 +20,14 @@ undisturbed one, which the episode loop scores.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
 from trifinger_hrl import robot
+from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.platform.latency_noise import CommandLatency, FrameNoise
 
 Range = tuple[float, float]
@@ -63,6 +66,10 @@ class DynamicsRanges:
             raise ValueError(
                 f"position_noise_std_m must be in [0, 0.05), got {self.position_noise_std_m}"
             )
+
+    def to_json(self) -> str:
+        """The ranges as a JSON object (``load_ranges`` reads it back)."""
+        return json.dumps(asdict(self), indent=2) + "\n"
 
     def sample(self, rng: np.random.Generator) -> DynamicsSample:
         def uniform(value: Range) -> float:
@@ -120,6 +127,74 @@ RANDOMIZATIONS = {
     "map": MAP_RANDOMIZATION,
     "holdable": HOLDABLE_RANDOMIZATION,
 }
+
+
+class RangesFileError(TrifingerHrlError, ValueError):
+    """A randomization file that cannot be read as ``DynamicsRanges``."""
+
+
+def load_ranges(path: str | Path) -> DynamicsRanges:
+    """``DynamicsRanges`` from a JSON file (``DynamicsRanges.to_json``; ``identify`` writes
+    one as ``dr.json``). Every field must be given; ranges are ``[low, high]``.
+
+    Raises:
+        RangesFileError: the file is missing, not JSON, lacks or adds a field, or holds
+            a value out of range; the message names the file and the field.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as error:
+        raise RangesFileError(f"{path}: cannot read the ranges file ({error.strerror})") from None
+    except json.JSONDecodeError as error:
+        raise RangesFileError(f"{path}: not JSON ({error.msg}, line {error.lineno})") from None
+    if not isinstance(data, dict):
+        raise RangesFileError(f"{path}: must hold a JSON object of ranges")
+    names = [f.name for f in fields(DynamicsRanges)]
+    missing = [name for name in names if name not in data]
+    unknown = [name for name in data if name not in names]
+    if missing or unknown:
+        raise RangesFileError(
+            f"{path}: fields missing: {', '.join(missing) or 'none'}; "
+            f"unknown: {', '.join(unknown) or 'none'}"
+        )
+    values = {}
+    for name in names:
+        value = data[name]
+        if name == "position_noise_std_m":
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+        else:
+            ok = (
+                isinstance(value, list)
+                and len(value) == 2
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            )
+            if ok and name.endswith("_steps"):
+                ok = all(float(v).is_integer() for v in value)
+                value = [int(v) for v in value] if ok else value
+            value = tuple(value) if ok else value
+        if not ok:
+            kind = "a number" if name == "position_noise_std_m" else "a [low, high] pair"
+            raise RangesFileError(f"{path}: {name} must be {kind}, got {json.dumps(data[name])}")
+        values[name] = value
+    try:
+        return DynamicsRanges(**values)
+    except ValueError as error:
+        raise RangesFileError(f"{path}: {error}") from None
+
+
+def resolve_ranges(name_or_path: str) -> DynamicsRanges:
+    """A named randomization (``RANDOMIZATIONS``) or a ranges file ending in ``.json``."""
+    if name_or_path.endswith(".json"):
+        return load_ranges(name_or_path)
+    if name_or_path not in RANDOMIZATIONS:
+        raise RangesFileError(
+            f"ranges must be one of {', '.join(RANDOMIZATIONS)} or a .json file, "
+            f"got {name_or_path!r}"
+        )
+    return RANDOMIZATIONS[name_or_path]
+
+
 #: The ablation's perturbed test dynamics: heavier or lighter, more slippery, noisier.
 PERTURBED_DYNAMICS = DynamicsRanges(
     cube_mass_scale=(0.75, 1.3),

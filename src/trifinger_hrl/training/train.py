@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from trifinger_hrl.atomic import atomic_path, write_text_atomic
+from trifinger_hrl.platform.randomized import resolve_ranges
 from trifinger_hrl.training.actor_export import export_actor
 from trifinger_hrl.training.env import EpisodeDraw, HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.training.planner_evaluation import evaluate_planner
@@ -218,6 +219,11 @@ def train(options: TrainOptions, given_flags: frozenset[str] = frozenset()) -> P
         state = {"session": 0, "best_score": None, "episodes": 0, "wall_s": 0.0}
         state |= {"steps": 0, "rounds": 0}
     out.mkdir(parents=True, exist_ok=True)
+    if not options.resume and options.dr_ranges.endswith(".json"):
+        # the run keeps its own copy, so a resume trains on the ranges it began with
+        ranges_copy = out / "dr_ranges.json"
+        write_text_atomic(ranges_copy, resolve_ranges(options.dr_ranges).to_json())
+        options = dataclasses.replace(options, dr_ranges=str(ranges_copy))
     saved = dataclasses.asdict(options)
     _write_json_atomic(options_file, {**saved, "out": str(options.out), "resume": False})
     state["session"] += 1

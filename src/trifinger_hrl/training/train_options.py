@@ -13,7 +13,7 @@ from pathlib import Path
 
 from trifinger_hrl.errors import TrifingerHrlError
 from trifinger_hrl.platform.factory import SIMULATORS
-from trifinger_hrl.platform.randomized import RANDOMIZATIONS
+from trifinger_hrl.platform.randomized import resolve_ranges
 
 
 class TrainingError(TrifingerHrlError, RuntimeError):
@@ -41,8 +41,9 @@ class TrainOptions:
         default="training",
         metadata={
             "help": "with --dr: training (the shipped planners' ranges), map (the "
-            "robustness map's cubes: mass ×0.6–1.8, friction ×0.5–1.0, noise σ 2 mm) or "
-            "holdable (tip–cube μ 0.3–0.6, mass ×0.75–1.4, noise σ 2 mm)"
+            "robustness map's cubes: mass ×0.6–1.8, friction ×0.5–1.0, noise σ 2 mm), "
+            "holdable (tip–cube μ 0.3–0.6, mass ×0.75–1.4, noise σ 2 mm) or a ranges "
+            "file FILE.json (identify's dr.json; the run keeps a copy)"
         },
     )
     backend: str = field(
@@ -125,8 +126,7 @@ class TrainOptions:
             raise TrainingError("--gamma must be in (0, 1)")
         if not 1.0 <= self.episode_s <= 120.0:
             raise TrainingError("--episode-s must be in [1, 120]")
-        if self.dr_ranges not in RANDOMIZATIONS:
-            raise TrainingError(f"--dr-ranges must be one of {', '.join(RANDOMIZATIONS)}")
+        resolve_ranges(self.dr_ranges)  # a name, or a readable ranges file
         if self.backend not in SIMULATORS:
             raise TrainingError(f"--backend must be one of {', '.join(SIMULATORS)}")
         self.eval_seed_list()  # validate
@@ -157,7 +157,7 @@ class TrainOptions:
         """The ``PlannerEnvConfig`` of the training episodes."""
         from trifinger_hrl.training.env import PlannerEnvConfig
 
-        dynamics = RANDOMIZATIONS[self.dr_ranges] if self.dr else None
+        dynamics = resolve_ranges(self.dr_ranges) if self.dr else None
         return PlannerEnvConfig(
             dynamics=dynamics, n_steps=round(self.episode_s * 1000), backend=self.backend
         )
