@@ -138,6 +138,10 @@ def test_two_runs_are_paired_by_seed_and_a_small_difference_is_a_tie():
     assert comparison.difference_se == pytest.approx(np.std([100, 110, 90, 120], ddof=1) / 2)
     assert comparison.verdict == "better"
     assert comparison.new.drops_per_episode == 1.0 and comparison.base.worst == -4000.0
+    assert comparison.drops_difference == 1.0 and comparison.drops_difference_se == 0.0
+    assert "paired drops per episode (new − base): +1.00 ± 0.00" in comparison_table(
+        comparison, "a", "b"
+    )
     noisy = run([-500.0, -2500.0, -2900.0, -4100.0])  # +500, −500, +100, −100
     assert paired_comparison(base, noisy).verdict == "tie"
     assert "tie" in comparison_table(paired_comparison(base, noisy), "a", "b")

@@ -42,6 +42,8 @@ class PairedComparison:
     new: RunSummary
     difference: float  # mean of score_new − score_base
     difference_se: float
+    drops_difference: float  # mean of drops_new − drops_base per episode
+    drops_difference_se: float
 
     @property
     def verdict(self) -> str:
@@ -85,13 +87,17 @@ def paired_comparison(
         )
     base_eps = [base_by_seed[s] for s in seeds]
     new_eps = [new_by_seed[s] for s in seeds]
-    differences = np.array([n.score - b.score for b, n in zip(base_eps, new_eps, strict=True)])
+    pairs = list(zip(base_eps, new_eps, strict=True))
+    differences = np.array([n.score - b.score for b, n in pairs])
+    drops = np.array([n.drops - b.drops for b, n in pairs], dtype=float)
     return PairedComparison(
         seeds=tuple(seeds),
         base=_summary(base_eps),
         new=_summary(new_eps),
         difference=float(differences.mean()),
         difference_se=standard_error(differences),
+        drops_difference=float(drops.mean()),
+        drops_difference_se=standard_error(drops),
     )
 
 
@@ -131,6 +137,8 @@ def comparison_table(comparison: PairedComparison, base_name: str, new_name: str
             "",
             f"paired difference (new − base): {c.difference:+.1f} ± {c.difference_se:.1f} "
             f"({ratio:.1f} s.e.): {c.verdict}",
+            f"paired drops per episode (new − base): {c.drops_difference:+.2f} ± "
+            f"{c.drops_difference_se:.2f}",
             "",
         ]
     )
