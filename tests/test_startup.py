@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from trifinger_hrl.diagnostics.startup import measure_startup
+from trifinger_hrl.skills.grasp_and_carry import SkillConfig
 
 
 @pytest.mark.parametrize("legs, grasp_s", [((0.7, 0.4, 0.3), 0.3), ((0.25, 0.15, 0.1), 0.1)])
@@ -26,7 +27,8 @@ def test_the_command_writes_its_table_and_refuses_bad_input(tmp_path, capsys):
 
     out = tmp_path / "s"
     assert main(["startup", "--n", "2", "--steps", "2500", "--out", str(out)]) == 0
-    assert "| grasp starts [s] | 1.40" in (out / "startup.md").read_text()
+    legs_s = sum(SkillConfig().approach_leg_s)
+    assert f"| grasp starts [s] | {legs_s:.2f}" in (out / "startup.md").read_text()
     assert len(json.loads((out / "startup.json").read_text())) == 2
     capsys.readouterr()
     assert main(["startup", "--n", "0"]) == EXIT_BAD_INPUT
