@@ -8,7 +8,13 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from trifinger_hrl.commands.common import CliInputError, add_dynamics, add_policy, add_seed
+from trifinger_hrl.commands.common import (
+    CliInputError,
+    add_dynamics,
+    add_policy,
+    add_seed,
+    check_steps,
+)
 from trifinger_hrl.planner.policies import load_policy
 
 
@@ -33,10 +39,9 @@ def run(args: argparse.Namespace) -> int:
     from trifinger_hrl.atomic import write_text_atomic
     from trifinger_hrl.diagnostics.startup import measure_startup, startup_table
 
-    if args.n < 1 or not 1 <= args.steps <= 120_000:
-        raise CliInputError(
-            f"--n must be ≥ 1 and --steps in [1, 120000], got {args.n}, {args.steps}"
-        )
+    check_steps(args)
+    if args.n < 1:
+        raise CliInputError(f"--n must be ≥ 1, got {args.n}")
     settings = tuple(args.set)
     load_policy(args.policy, settings)  # a bad name or setting fails before any set-up
     seeds = list(range(args.seed, args.seed + args.n))

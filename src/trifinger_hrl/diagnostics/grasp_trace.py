@@ -29,18 +29,11 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.atomic import write_text_atomic
-from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.evaluation.dynamics import episode_dynamics
+from trifinger_hrl.evaluation.rollout import seeded_batch_loop
 from trifinger_hrl.planner.contact_space import FINGER_BASE_HEADING_RAD
-from trifinger_hrl.planner.policies import load_policy, simulation_safety
-from trifinger_hrl.platform.mujoco_batch import (
-    PUSH_SENSOR_NO_CONTACT,
-    PUSH_SENSOR_SATURATION_N,
-    BatchedMujocoPlatform,
-)
-from trifinger_hrl.runtime.batch import BatchLoop, Tick
+from trifinger_hrl.platform.mujoco_batch import push_force_N
+from trifinger_hrl.runtime.batch import Tick
 from trifinger_hrl.skills.grasp_and_carry import Phase
-from trifinger_hrl.task import sample_trajectory
 
 TOUCH_N = 0.1  # a fingertip reading less than this is out of touch [N]
 CHECK_BEFORE_SWITCH_S = 1.5  # the move to a new goal starts at most this early
@@ -91,9 +84,6 @@ def record_grasp_trace(
 ) -> GraspTrace:
     """Run the episodes of ``seeds`` as one MuJoCo batch and sample them."""
     n = len(seeds)
-    batch_policy = load_policy(policy, settings, n=n, kinematics=ClosedFormKinematics())
-    platform = BatchedMujocoPlatform([episode_dynamics(dynamics, s) for s in seeds])
-    trajectories = [sample_trajectory(s) for s in seeds]
     samples = -(-n_steps // every)
     orientation = np.zeros((samples, n, 4))
     force = np.zeros((samples, n, 3))
@@ -103,20 +93,13 @@ def record_grasp_trace(
         if tick.t % every:
             return
         row = tick.t // every
-        orientation[row] = platform.true_camera_observation(tick.t).orientation_xyzw
-        reading = tick.robots.tip_force
-        force[row] = (reading - PUSH_SENSOR_NO_CONTACT) * PUSH_SENSOR_SATURATION_N
-        lone[row] = batch_policy.skills.unopposed_fingers
+        orientation[row] = tick.platform.true_camera_observation(tick.t).orientation_xyzw
+        force[row] = push_force_N(tick.robots.tip_force)
+        lone[row] = tick.policy.skills.unopposed_fingers
 
-    loop = BatchLoop(
-        batch_policy,
-        trajectories,
-        platform,
-        n_steps,
-        safety_config=simulation_safety(settings),
-        on_tick=record,
-    )
+    loop = seeded_batch_loop(seeds, policy, settings, dynamics, n_steps, on_tick=record)
     loop.run(progress=progress)
+    batch_policy, trajectories = loop.batch_policy, loop.trajectories
     end_s = n_steps * robot.CONTROL_DT_S
     carries = tuple(carries_from_phases(batch_policy.phase_changes_of(i), end_s) for i in range(n))
     return GraspTrace(

@@ -27,19 +27,14 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
-from trifinger_hrl.evaluation.analysis import cost_breakdown
-from trifinger_hrl.evaluation.dynamics import episode_dynamics
-from trifinger_hrl.planner.policies import load_policy, simulation_safety
-from trifinger_hrl.platform.mujoco_batch import (
-    PUSH_SENSOR_NO_CONTACT,
-    PUSH_SENSOR_SATURATION_N,
-    BatchedMujocoPlatform,
-)
-from trifinger_hrl.runtime.batch import SATURATED_TORQUE_NM, BatchLoop, Tick
+from trifinger_hrl.control.joint_control import tip_velocities
+from trifinger_hrl.diagnostics.grasp_trace import TOUCH_N
+from trifinger_hrl.evaluation.analysis import cost_breakdown, startup_end_step
+from trifinger_hrl.evaluation.rollout import seeded_batch_loop
+from trifinger_hrl.platform.mujoco_batch import push_force_N
+from trifinger_hrl.runtime.batch import SATURATED_TORQUE_NM, Tick
 from trifinger_hrl.skills.grasp_and_carry import APPROACH, Phase
-from trifinger_hrl.task import sample_trajectory
 
-TOUCH_N = 0.1  # a push sensor reading at least this is a touch [N]
 REACH_M = 0.01  # the startup ends when the cube is this close to the goal
 LIFT_SEEN_M = 0.005  # a camera frame this far above the resting height shows the lift
 DEFAULT_STEPS = 5000
@@ -72,9 +67,6 @@ def measure_startup(
     """The first ``n_steps`` of the episodes of ``seeds``, as one MuJoCo batch."""
     n = len(seeds)
     kinematics = ClosedFormKinematics()
-    batch_policy = load_policy(policy, settings, n=n, kinematics=kinematics)
-    platform = BatchedMujocoPlatform([episode_dynamics(dynamics, s) for s in seeds])
-    trajectories = [sample_trajectory(s) for s in seeds]
     joint_speed = np.zeros((n_steps, n))
     saturated = np.zeros((n_steps, n), dtype=bool)
     approaching = np.zeros((n_steps, n), dtype=bool)
@@ -86,29 +78,22 @@ def measure_startup(
         t, robots = tick.t, tick.robots
         joint_speed[t] = np.abs(robots.velocity_radps).max(axis=1)
         saturated[t] = (np.abs(robots.torque_Nm) >= SATURATED_TORQUE_NM).any(axis=1)
-        approaching[t] = batch_policy.skills.phase == APPROACH
+        approaching[t] = tick.policy.skills.phase == APPROACH
         camera_z[t] = tick.camera.position_m[:, 2]
-        force_N = (robots.tip_force - PUSH_SENSOR_NO_CONTACT) * PUSH_SENSOR_SATURATION_N
+        force_N = push_force_N(robots.tip_force)
         first = (touch_t < 0) & (force_N >= TOUCH_N).any(axis=1)
         if first.any():
             rows = np.flatnonzero(first)
             _, jacobians = kinematics.tips_and_jacobians(robots.position_rad[rows])
-            dq = robots.velocity_radps[rows].reshape(-1, 3, 3)
-            speeds = np.linalg.norm(np.einsum("nfij,nfj->nfi", jacobians, dq), axis=2)
+            speeds = np.linalg.norm(tip_velocities(jacobians, robots.velocity_radps[rows]), axis=2)
             touching = force_N[rows] >= TOUCH_N
             touch_speed[rows] = np.where(touching, speeds, 0.0).max(axis=1)
             touch_t[rows] = t
 
-    loop = BatchLoop(
-        batch_policy,
-        trajectories,
-        platform,
-        n_steps,
-        safety_config=simulation_safety(settings),
-        on_tick=record,
-    )
+    loop = seeded_batch_loop(seeds, policy, settings, dynamics, n_steps, on_tick=record)
     loop.run(progress=progress)
     results = loop.results()
+    batch_policy, trajectories = loop.batch_policy, loop.trajectories
     dt = robot.CONTROL_DT_S
     rest_z = 0.5 * robot.CUBE_WIDTH_M
     startups = []
@@ -116,8 +101,7 @@ def measure_startup(
         changes = batch_policy.phase_changes_of(i)
         grasp_s = _first(changes, Phase.GRASP.value)
         carry_s = _first(changes, Phase.CARRY.value)
-        error = results[i].trace.cube_pos_world_m - results[i].trace.goal_world_m
-        reached = np.flatnonzero(np.linalg.norm(error, axis=1) < REACH_M)
+        reached = startup_end_step(results[i].trace, REACH_M)
         breakdown = cost_breakdown(results[i].trace, trajectories[i], reach_m=REACH_M)
         before_grasp = slice(0, n_steps if np.isnan(grasp_s) else int(round(grasp_s / dt)))
         lift_seen = np.nan
@@ -131,7 +115,7 @@ def measure_startup(
                 grasp_s=grasp_s,
                 carry_s=carry_s,
                 touch_s=touch_t[i] * dt if touch_t[i] >= 0 else np.nan,
-                reached_s=reached[0] * dt if len(reached) else np.nan,
+                reached_s=np.nan if reached is None else reached * dt,
                 cost=breakdown.startup,
                 peak_joint_speed_radps=float(joint_speed[before_grasp, i].max()),
                 touch_speed_mps=float(touch_speed[i]),

@@ -39,6 +39,14 @@ class CostBreakdown:
         return self.startup + self.transit_xy + self.transit_z + self.steady_xy + self.steady_z
 
 
+def startup_end_step(trace: EpisodeTrace, reach_m: float = 0.01) -> int | None:
+    """The first step at which the cube is within ``reach_m`` of the active goal (the end
+    of the startup), or None where it never is."""
+    error = trace.cube_pos_world_m - trace.goal_world_m
+    reached = np.flatnonzero(np.linalg.norm(error, axis=1) < reach_m)
+    return int(reached[0]) if len(reached) else None
+
+
 def cost_breakdown(
     trace: EpisodeTrace,
     trajectory: Trajectory,
@@ -50,8 +58,9 @@ def cost_breakdown(
     xy = np.linalg.norm(error[:, :2], axis=1) / XY_RANGE_M / 2
     z = np.abs(error[:, 2]) / Z_RANGE_M / 2
     n = len(xy)
-    reached = np.flatnonzero(np.linalg.norm(error, axis=1) < reach_m)
-    startup_end = int(reached[0]) if len(reached) else n
+    startup_end = startup_end_step(trace, reach_m)
+    if startup_end is None:
+        startup_end = n
     transit = np.zeros(n, dtype=bool)
     for switch in trajectory.start_steps[1:]:
         if switch <= startup_end:

@@ -20,20 +20,28 @@ from trifinger_hrl.platform.randomized import (
 DYNAMICS = ("nominal", "perturbed")
 
 
-def check_dynamics(dynamics: str) -> str:
-    """``dynamics`` if it is a name of ``DYNAMICS`` or a readable ranges file (``.json``).
+def dynamics_ranges(dynamics: str) -> DynamicsRanges | None:
+    """The ranges each episode of ``dynamics`` draws from: None (nominal),
+    ``PERTURBED_DYNAMICS``, or those of a ranges file (``.json``, read once per path).
 
     Raises:
-        RangesFileError: anything else, or a ranges file that cannot be read.
+        RangesFileError: any other name, or a ranges file that cannot be read.
     """
-    if dynamics in DYNAMICS:
-        return dynamics
+    if dynamics == "nominal":
+        return None
+    if dynamics == "perturbed":
+        return PERTURBED_DYNAMICS
     if not dynamics.endswith(".json"):
         raise RangesFileError(
             f"dynamics must be one of {', '.join(DYNAMICS)} or a ranges file (.json), "
             f"got {dynamics!r}"
         )
-    _ranges_of(str(Path(dynamics).resolve()))
+    return _ranges_of(str(Path(dynamics).resolve()))
+
+
+def check_dynamics(dynamics: str) -> str:
+    """``dynamics`` if ``dynamics_ranges`` accepts it."""
+    dynamics_ranges(dynamics)
     return dynamics
 
 
@@ -44,13 +52,9 @@ def _ranges_of(path: str) -> DynamicsRanges:
 
 def episode_dynamics(dynamics: str, seed: int | None) -> DynamicsSample | None:
     """The dynamics of the episode on trajectory ``seed``: None (nominal), or the draw of
-    that seed from ``PERTURBED_DYNAMICS`` (``"perturbed"``) or from a ranges file, the
-    same for every policy and backend."""
-    if dynamics == "nominal":
-        return None
-    ranges = PERTURBED_DYNAMICS if dynamics == "perturbed" else None
+    that seed from ``dynamics_ranges(dynamics)``, the same for every policy and backend."""
+    ranges = dynamics_ranges(dynamics)
     if ranges is None:
-        check_dynamics(dynamics)
-        ranges = _ranges_of(str(Path(dynamics).resolve()))
+        return None
     rng = np.random.default_rng([seed if seed is not None else 0, 20211])
     return ranges.sample(rng)

@@ -10,7 +10,7 @@ controller's rows never mix), so the batch size only changes the speed.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +20,7 @@ from trifinger_hrl.control.finger_chain import ClosedFormKinematics
 from trifinger_hrl.evaluation.dynamics import check_dynamics, episode_dynamics
 from trifinger_hrl.planner.policies import load_policy, simulation_safety
 from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
-from trifinger_hrl.runtime.batch import run_batch
+from trifinger_hrl.runtime.batch import BatchLoop, TickHook, run_batch
 from trifinger_hrl.runtime.results import EpisodeResult
 from trifinger_hrl.task import sample_trajectory
 
@@ -52,6 +52,26 @@ class RolloutResult:
     def env_steps_per_s(self) -> float:
         """Controlled steps of all episodes ÷ wall time."""
         return sum(r.steps for r in self.results) / self.wall_s
+
+
+def seeded_batch_loop(
+    seeds: Sequence[int],
+    policy: str,
+    settings: tuple[str, ...] = (),
+    dynamics: str = "nominal",
+    n_steps: int = robot.EPISODE_STEPS,
+    on_tick: TickHook | None = None,
+) -> BatchLoop:
+    """The episodes of ``seeds`` (``sample_trajectory`` of each, with that seed's
+    ``dynamics``) as one lockstep MuJoCo batch of ``policy``, not yet run."""
+    return BatchLoop(
+        load_policy(policy, settings, n=len(seeds), kinematics=ClosedFormKinematics()),
+        [sample_trajectory(s) for s in seeds],
+        BatchedMujocoPlatform([episode_dynamics(dynamics, s) for s in seeds]),
+        n_steps,
+        safety_config=simulation_safety(settings),
+        on_tick=on_tick,
+    )
 
 
 def rollout(

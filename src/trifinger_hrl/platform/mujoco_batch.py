@@ -47,6 +47,13 @@ CAMERA_RATE_FPS = 10
 PUSH_SENSOR_SATURATION_N = 5.0
 PUSH_SENSOR_NO_CONTACT = 0.05
 
+
+def push_force_N(reading: np.ndarray) -> np.ndarray:
+    """The contact force [N] a push sensor reading stands for (the inverse of its model:
+    ``PUSH_SENSOR_NO_CONTACT`` at no contact, 1 at ``PUSH_SENSOR_SATURATION_N``)."""
+    return (reading - PUSH_SENSOR_NO_CONTACT) * PUSH_SENSOR_SATURATION_N
+
+
 _NO_FRAME = np.iinfo(np.int64).max  # "no frame in flight" in the publication times
 # 0-d arrays: a ufunc converts a Python float on every call (0.2–0.4 µs)
 _MAX_TORQUE_NM = np.array(MAX_MOTOR_TORQUE_NM)
