@@ -229,3 +229,71 @@ def test_differences_are_paired_by_trajectory_and_seeds_replicate():
     halves = {(c.variant, c.dynamics): c.halves for c in comparisons(records)}
     first, second = halves["TP+CP", "nominal"]  # trajectories (0, 1) and (2,)
     assert first.mean == pytest.approx((100.0 + 105.0) / 2) and second.mean == pytest.approx(95.0)
+
+
+def _incumbent(nominal, perturbed):
+    from trifinger_hrl.experiments.sweep_default import Incumbent
+
+    record = _record("TP", None, nominal, perturbed)
+    return Incumbent("sac-mujoco-300", record.evaluations)
+
+
+def test_the_finalist_is_the_best_perturbed_of_those_near_the_best_nominal():
+    from trifinger_hrl.experiments.sweep_default import read_finalist
+
+    incumbent = _incumbent((-1000.0, -2000.0, -3000.0), (-3000.0, -3000.0, -3000.0))
+    records = [
+        # 100 behind the incumbent on every trajectory: s.e. 0, so it is out
+        _record("TP+CP", 1, (-1100.0, -2100.0, -3100.0), (-1000.0, -1000.0, -1000.0)),
+        # behind by 0, 200, -50 (mean 50, s.e. 76): within 2 s.e., kept
+        _record("TP+CP", 2, (-1000.0, -2200.0, -2950.0), (-2000.0, -2000.0, -2000.0)),
+        _record("TP", None, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),  # TP is no candidate
+    ]
+    reading = read_finalist(records, incumbent)
+    rows = {r.name: r for r in reading.rows}
+    assert set(rows) == {"sac-mujoco-300", "TP+CP_seed1", "TP+CP_seed2"}
+    assert reading.best_nominal == "sac-mujoco-300"
+    assert not rows["TP+CP_seed1"].kept and rows["TP+CP_seed1"].behind_best == pytest.approx(100)
+    assert rows["TP+CP_seed2"].kept and rows["TP+CP_seed2"].behind_best == pytest.approx(50)
+    se = np.std([0, 200, -50], ddof=1) / 3**0.5
+    assert rows["TP+CP_seed2"].behind_best_se == pytest.approx(se)
+    assert reading.finalist == "TP+CP_seed2" and not reading.incumbent_stays
+    # the incumbent is the finalist where it is also the best perturbed of those kept
+    best = _incumbent((-1000.0, -2000.0, -3000.0), (-1500.0, -1500.0, -1500.0))
+    assert read_finalist(records, best).incumbent_stays
+
+
+def test_the_incumbent_must_be_the_plans_evaluation(tmp_path):
+    import json
+
+    from trifinger_hrl.experiments.sweep_default import (
+        incumbent_from_reports,
+        read_incumbent,
+        write_incumbent,
+    )
+
+    def report(dynamics, seeds, steps=500, backend="mujoco"):
+        episodes = [{"seed": s, "score": -1.0 * s, "drops": 0, "wall_s": 1.0, "steps": steps}
+                    for s in seeds]  # fmt: skip
+        path = tmp_path / f"{dynamics}_{len(seeds)}_{steps}_{backend}.json"
+        fields = {"policy": "sac-mujoco-300", "dynamics": dynamics, "backend": backend}
+        path.write_text(json.dumps({**fields, "wall_s": 2.0, "episodes": episodes}))
+        return path
+
+    good = [report("nominal", (5001, 5000)), report("perturbed", (5000, 5001))]
+    incumbent = incumbent_from_reports(good, TINY)
+    assert incumbent.evaluation("nominal").trajectory_seeds == (5000, 5001)
+    write_incumbent(tmp_path, incumbent)
+    assert read_incumbent(tmp_path) == incumbent
+    for bad, needle in (
+        ([good[0], report("perturbed", (5000,))], "not the plan's evaluation"),
+        ([good[0], report("perturbed", (5000, 5001), steps=400)], "not the plan's evaluation"),
+        ([good[0], report("perturbed", (5000, 5001), backend="pybullet")], "not the plan's"),
+        ([good[0], good[0]], "one report per dynamics"),
+        ([good[0], tmp_path / "missing.json"], "missing.json is not an evaluate report"),
+    ):
+        with pytest.raises(SweepError, match=needle):
+            incumbent_from_reports(bad, TINY)
+    (tmp_path / "incumbent.json").write_text("{")
+    with pytest.raises(SweepError, match="damaged"):
+        read_incumbent(tmp_path)

@@ -50,6 +50,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--report", action="store_true", help="write the table from the records; run nothing"
     )
+    parser.add_argument(
+        "--finalist",
+        nargs=2,
+        metavar="REPORT",
+        help="the default's evaluate report.json on the plan's sets, nominal and perturbed: "
+        "kept as incumbent.json, then the table with the rule's candidates; runs nothing",
+    )
 
 
 def sweep_plan(args: argparse.Namespace) -> SweepPlan:
@@ -74,7 +81,13 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     command = "trifinger-hrl " + " ".join(sys.argv[1:])
-    if args.report:  # the table from the records alone: nothing runs
+    if args.finalist:
+        from trifinger_hrl.experiments.sweep_default import incumbent_from_reports, write_incumbent
+        from trifinger_hrl.experiments.sweep_records import read_plan
+
+        plan, _ = read_plan(out)
+        print(f"written: {write_incumbent(out, incumbent_from_reports(args.finalist, plan))}")
+    if args.report or args.finalist:  # the table from the records alone: nothing runs
         report = build_report(out, command)
         write_report(report, out)
     else:

@@ -27,6 +27,12 @@ import numpy as np
 
 from trifinger_hrl.atomic import write_text_atomic
 from trifinger_hrl.evaluation.dynamics import DYNAMICS
+from trifinger_hrl.experiments.sweep_default import (
+    FinalistReading,
+    finalist_markdown,
+    read_finalist,
+    read_incumbent,
+)
 from trifinger_hrl.experiments.sweep_plan import SweepPlan
 from trifinger_hrl.experiments.sweep_records import (
     TrialRecord,
@@ -107,6 +113,7 @@ class SweepReport:
     comparisons: list[Comparison] = field(default_factory=list)
     train_wall_s: dict[str, float] = field(default_factory=dict)  # trial → training [s]
     eval_wall_s: dict[str, float] = field(default_factory=dict)  # trial → evaluations [s]
+    finalist: FinalistReading | None = None  # where ``incumbent.json`` is beside the records
 
 
 def _scores(records: list[TrialRecord], dynamics: str) -> np.ndarray:
@@ -159,6 +166,7 @@ def build_report(out_dir: Path, command: str, wall_s: float = 0.0) -> SweepRepor
     """The table of the sweep in ``out_dir``, from its plan and records."""
     plan, commit = read_plan(out_dir)
     records = read_records(out_dir, plan)
+    incumbent = read_incumbent(out_dir)
     usable = [r for r in records.values() if r.code_commit == commit]
     names = [trial_name(v, s) for v, s in plan.trials()]
     recorded = [r.name for r in usable]
@@ -177,6 +185,7 @@ def build_report(out_dir: Path, command: str, wall_s: float = 0.0) -> SweepRepor
         comparisons=comparisons(usable),
         train_wall_s={r.name: r.train_wall_s for r in usable},
         eval_wall_s={r.name: sum(e.wall_s for e in r.evaluations) for r in usable},
+        finalist=None if incumbent is None else read_finalist(usable, incumbent),
     )
 
 
@@ -247,6 +256,8 @@ def sweep_markdown(report: SweepReport) -> str:
                 f"| {_interval(c.halves[1], sign=True)} |"
                 for c in pairs
             ]
+    if report.finalist is not None:
+        lines += finalist_markdown(report.finalist)
     return "\n".join(lines) + "\n"
 
 
