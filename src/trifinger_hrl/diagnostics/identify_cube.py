@@ -64,13 +64,25 @@ def cube_mass(logs: Sequence[dict[str, np.ndarray]]) -> Estimate:
 
 def _window_masses(log: dict[str, np.ndarray]) -> np.ndarray:
     """One mass [kg] per window of still, carried, lifted ticks of one log."""
+    windows = still_carried_windows(log)
+    if not windows:
+        return np.zeros(0)
+    chosen = np.concatenate(windows)
+    forces = tip_forces_N(log["robot_position"][chosen], log["robot_torque"][chosen])
+    lift_N = forces[:, :, 2].sum(axis=1)  # Σ_i F_i,z
+    return lift_N.reshape(len(windows), WINDOW_TICKS).mean(axis=1) / GRAVITY_MPS2
+
+
+def still_carried_windows(log: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """The tick rows of each window of ``WINDOW_TICKS`` still, carried, lifted ticks, cut
+    from the runs of such ticks (``[]`` where the log has no carry)."""
     q = np.asarray(log["robot_position"], dtype=float)
     dq = np.asarray(log["robot_velocity"], dtype=float)
     torque = np.asarray(log["robot_torque"], dtype=float)
     cube_z = np.asarray(log["object_position"], dtype=float)[:, 2]
     names = [str(name) for name in log["status_names"]]
     if Phase.CARRY.value not in names:
-        return np.zeros(0)
+        return []
     carried = np.asarray(log["status"]) == names.index(Phase.CARRY.value)
     finite = np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1)
     finite &= np.isfinite(torque).all(axis=1) & np.isfinite(cube_z)
@@ -79,22 +91,17 @@ def _window_masses(log: dict[str, np.ndarray]) -> np.ndarray:
     lifted = np.zeros(len(q), dtype=bool)
     lifted[finite] = cube_z[finite] >= 0.5 * robot.CUBE_WIDTH_M + TABLE_MARGIN_M
     rows = np.flatnonzero(carried & still & lifted)
-    windows = [
+    return [
         run[start : start + WINDOW_TICKS]
         for run in np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
         for start in range(0, len(run) - WINDOW_TICKS + 1, WINDOW_TICKS)
     ]
-    if not windows:
-        return np.zeros(0)
-    chosen = np.concatenate(windows)
-    lift_N = _lift_forces_N(q[chosen], torque[chosen])
-    return lift_N.reshape(len(windows), WINDOW_TICKS).mean(axis=1) / GRAVITY_MPS2
 
 
-def _lift_forces_N(q_rad: np.ndarray, torque_Nm: np.ndarray) -> np.ndarray:
-    """(T,) ``Σ_i F_i,z``: the vertical force the three tips press on the cube with [N]."""
+def tip_forces_N(q_rad: np.ndarray, torque_Nm: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) ``F_i = J_i⁻ᵀ (τ_i − g_i(q))``: the force each tip presses on the cube
+    with, world frame [N] (quasi-static: the arm still)."""
     kinematics = ClosedFormKinematics()
-    _, jacobians = kinematics.tips_and_jacobians(q_rad)  # (T, 3, 3, 3): ∂x_i/∂q_i
-    load = (torque_Nm - kinematics.gravity(q_rad)).reshape(-1, 3, 3, 1)
-    forces = np.linalg.solve(jacobians.swapaxes(-1, -2), load)[..., 0]  # J_iᵀ F_i = τ_i − g_i
-    return forces[:, :, 2].sum(axis=1)
+    _, jacobians = kinematics.tips_and_jacobians(np.asarray(q_rad, dtype=float))
+    load = (np.asarray(torque_Nm, dtype=float) - kinematics.gravity(q_rad)).reshape(-1, 3, 3, 1)
+    return np.linalg.solve(jacobians.swapaxes(-1, -2), load)[..., 0]  # J_iᵀ F_i = τ_i − g_i
