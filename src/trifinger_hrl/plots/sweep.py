@@ -9,7 +9,8 @@ from trifinger_hrl.plots.figure import pyplot, save
 
 def plot_sweep(report, dynamics_names: tuple[str, ...], path: Path) -> Path:
     """Per dynamics of ``dynamics_names``: each training seed's mean (dots) and the pooled
-    mean with its interval (bar), per variant; ``report``: an
+    mean with its interval (bar), per variant, and the incumbent ``default``'s mean on
+    the same sets (a dashed line) where the report reads it; ``report``: an
     ``experiments.sweep_report.SweepReport``."""
     plt = pyplot()
     n = len(dynamics_names)
@@ -23,6 +24,11 @@ def plot_sweep(report, dynamics_names: tuple[str, ...], path: Path) -> Path:
                         capsize=6)  # fmt: skip
             means = [m.mean for m in row.seed_means.values()]
             ax.plot([x] * len(means), means, "o", color="k")
+        if report.finalist is not None:
+            incumbent = next(r for r in report.finalist.rows if r.name == report.finalist.incumbent)
+            mean = incumbent.nominal_mean if dynamics == "nominal" else incumbent.perturbed_mean
+            ax.axhline(mean, color="tab:red", ls="--", label=f"{incumbent.name} (default)")
+            ax.legend(loc="lower right")
         ax.set_xticks(range(len(rows)), [r.variant for r in rows])
         ax.set_title(f"{dynamics} dynamics")
         ax.grid(axis="y", alpha=0.3)
