@@ -1,0 +1,88 @@
+"""Two policies on the stand-in robot, paired by trajectory: ``./run`` episodes of each.
+
+    python tests/standin/compare_policies.py --base default --new sac:PLANNER.npz \\
+        --seeds 300-303 --flaws dropouts,misdetect,heavy,noise --out standin_compare
+
+Each seed ``s`` runs the whole episode of ``sample_trajectory(s)`` through ``./run`` (the
+real backend and its safety settings) against the stand-in frontend, with the flaws
+given and flaw seed ``s``, once per policy, and scores it on the simulator's flawless
+camera pose, as the official replay would. ``TRIFINGER_STANDIN_LATENCY_STEPS`` in the
+environment passes through to the stand-in. Writes ``compare.json`` (per-seed scores
+and drops) and ``compare.md`` (the paired difference new − base, mean ± standard error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+STANDIN = Path(__file__).resolve().parent
+sys.path.insert(0, str(STANDIN))
+from run_flaws import run_case  # noqa: E402
+
+from trifinger_hrl.evaluation.stats import standard_error  # noqa: E402
+from trifinger_hrl.task import episode_score, sample_trajectory  # noqa: E402
+
+
+def seed_list(text: str) -> list[int]:
+    """``"300-303"`` or ``"300,305"`` as a list of seeds."""
+    if "-" in text:
+        first, last = (int(x) for x in text.split("-"))
+        return list(range(first, last + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", default="default", help="policy name for ./run")
+    parser.add_argument("--new", required=True, help="policy name for ./run (sac:FILE.npz)")
+    parser.add_argument("--seeds", required=True, help="trajectory and flaw seeds: A-B or A,B,…")
+    parser.add_argument("--flaws", default="", help="comma-separated stand-in flaws")
+    parser.add_argument("--out", default="standin_compare", help="output folder")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in seed_list(args.seeds):
+        trajectory = sample_trajectory(seed)
+        row = {"seed": seed}
+        for side, policy in (("base", args.base), ("new", args.new)):
+            name = f"seed{seed}_{side}"
+            drops, interventions, positions = run_case(
+                name, args.flaws, trajectory.to_json(), seed, out, policy
+            )
+            row[side] = {"score": episode_score(trajectory, positions), "drops": drops,
+                         "interventions": interventions}  # fmt: skip
+        rows.append(row)
+        print(f"seed {seed}: base {row['base']['score']:9.1f}  new {row['new']['score']:9.1f}")
+        (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")  # as it goes
+    flaws = args.flaws or '""'
+    difference = np.array([r["new"]["score"] - r["base"]["score"] for r in rows])
+    lines = [
+        f"`python tests/standin/compare_policies.py --base {args.base} --new {args.new} "
+        f"--seeds {args.seeds} --flaws {flaws}`",
+        "",
+        "| seed | base | new | new − base | drops base / new |",
+        "|---:|---:|---:|---:|---|",
+        *(
+            f"| {r['seed']} | {r['base']['score']:.0f} | {r['new']['score']:.0f} "
+            f"| {r['new']['score'] - r['base']['score']:+.0f} "
+            f"| {r['base']['drops']} / {r['new']['drops']} |"
+            for r in rows
+        ),
+        "",
+        f"new − base, paired: {difference.mean():+.1f} ± {standard_error(difference):.1f} "
+        f"(mean ± s.e. of {len(rows)})",
+    ]
+    (out / "compare.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines[-1:]))
+    print(f"written: {out / 'compare.md'}, compare.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
