@@ -1,0 +1,98 @@
+"""A slow re-grasp search beside the tick: a late answer leaves the planner's contacts in
+place, a simulated answer counts only after its declared latency, and an answer for
+another pose is dropped."""
+
+import time
+
+import numpy as np
+import pytest
+
+from trifinger_hrl.planner.contact_space import contacts_from_action
+from trifinger_hrl.planner.deferred_search import (
+    MAX_MOVE_M,
+    DeferredSearch,
+    SimulatedLatency,
+    WorkerProcess,
+)
+from trifinger_hrl.skills.grasp_and_carry import CubeView
+
+PLANNED = contacts_from_action(np.zeros(6), 0.0)
+STRONGEST = contacts_from_action(np.full(6, 0.5), 0.0)
+
+
+def view(x_m=0.0, yaw_rad=0.0, t=0):
+    return CubeView(t, np.array([x_m, 0.0, 0.0325]), yaw_rad, np.zeros(3))
+
+
+def strongest(planned, view):
+    return STRONGEST
+
+
+def slow_search(planned, view):
+    time.sleep(0.5)
+    return STRONGEST
+
+
+def failing_search(planned, view):
+    raise RuntimeError("the linear programme failed")
+
+
+def make_slow():
+    return slow_search
+
+
+def make_failing():
+    return failing_search
+
+
+def test_a_simulated_answer_counts_only_after_its_declared_latency():
+    search = DeferredSearch(SimulatedLatency(strongest, latency_s=0.5), n=2)
+    search.start(1, PLANNED, view(), time_s=10.0)
+    assert search.take(0, view(), 11.0) is None  # another episode: nothing pending
+    assert search.take(1, view(), 10.4) is None  # too early: the planner's contacts
+    assert search.take(1, view(), 11.0) is None  # a take spends the search
+    search.start(1, PLANNED, view(), time_s=10.0)
+    assert search.take(1, view(), 10.5) is STRONGEST
+    assert search.started.tolist() == [0, 2] and search.taken.tolist() == [0, 1]
+    with pytest.raises(ValueError, match="latency_s"):
+        SimulatedLatency(strongest, latency_s=-1.0)
+
+
+def test_an_answer_for_another_pose_is_dropped():
+    search = DeferredSearch(SimulatedLatency(strongest, latency_s=0.0))
+    for now in (view(x_m=1.5 * MAX_MOVE_M), view(yaw_rad=0.3), view(yaw_rad=-1.5)):
+        search.start(0, PLANNED, view(yaw_rad=0.0), 0.0)
+        assert search.take(0, now, 1.0) is None
+    search.start(0, PLANNED, view(), 0.0)
+    assert search.take(0, view(x_m=0.5 * MAX_MOVE_M, yaw_rad=0.1), 1.0) is STRONGEST
+
+
+def test_a_worker_that_answers_late_leaves_the_planners_contacts_and_never_blocks():
+    search = DeferredSearch(WorkerProcess(make_slow))
+    try:
+        start = time.perf_counter()
+        search.start(0, PLANNED, view(), 0.0)
+        assert search.take(0, view(), 0.001) is None  # the search still runs
+        assert time.perf_counter() - start < 0.25  # neither call waited for it
+        search.start(0, PLANNED, view(), 0.0)
+        deadline = time.monotonic() + 30.0
+        while not search._pending[0].future.done() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        answer = search.take(0, view(), 1.0)  # the worker's copy of STRONGEST
+        assert answer is not None and answer.faces == STRONGEST.faces
+        np.testing.assert_array_equal(answer.points_cube_m, STRONGEST.points_cube_m)
+    finally:
+        search.close()
+
+
+def test_a_worker_whose_search_fails_gives_no_answer():
+    search = DeferredSearch(WorkerProcess(make_failing))
+    try:
+        search.start(0, PLANNED, view(), 0.0)
+        future = search._pending[0].future
+        deadline = time.monotonic() + 30.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert future.done() and search.take(0, view(), 1.0) is None
+    finally:
+        search.close()
