@@ -75,7 +75,8 @@ class CubeStateEstimator:
         ``tip_pos_world`` (N, 3, 3), ``held`` (N,) bool.
         """
         ring = self._history.shape[1]
-        centroid = tip_pos_world.sum(axis=1) / 3.0
+        # ``ndarray.sum`` is this reduction behind two Python wrappers (1 µs on these sizes)
+        centroid = np.add.reduce(tip_pos_world, axis=1) / 3.0
         self.skipped_steps = 0 if self._last_t is None else max(t - self._last_t - 1, 0)
         if self.skipped_steps:
             # not called for a while (a safety hold keeps the joints still): the skipped

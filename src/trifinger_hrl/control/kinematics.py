@@ -67,13 +67,16 @@ class TriFingerKinematics:
         return blocks
 
     def tips_and_jacobians(self, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Both at once, one kinematics pass (the control-loop path)."""
+        """Both at once, one kinematics pass (the control-loop path).
+
+        Only the three tip frames are placed (of the model's 46 frames), each before its
+        Jacobian is read.
+        """
         pin.computeJointJacobians(self.model, self.data, q_rad)
-        pin.updateFramePlacements(self.model, self.data)
         tips = np.empty((3, 3))
         blocks = np.empty((3, 3, 3))
         for finger, frame in enumerate(self._tip_ids):
-            tips[finger] = self.data.oMf[frame].translation
+            tips[finger] = pin.updateFramePlacement(self.model, self.data, frame).translation
             jac = pin.getFrameJacobian(
                 self.model, self.data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
             )

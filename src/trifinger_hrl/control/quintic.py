@@ -22,8 +22,14 @@ def quintic_scaling(t_s, duration_s) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
     ``t_s`` and ``duration_s`` broadcast against each other. Durations must be positive;
     whoever makes a path checks that (``check_durations``), not this 1 kHz function.
+    Two floats (one path, the real robot's) are clamped with ``min`` and ``max``: the same
+    IEEE operations as ``np.minimum`` and ``np.maximum``, so the same bits, without an
+    array call (about 1 µs) each.
     """
-    tau = np.minimum(np.maximum(np.divide(t_s, duration_s), 0.0), 1.0)
+    if isinstance(t_s, float) and isinstance(duration_s, float):
+        tau = min(max(t_s / duration_s, 0.0), 1.0)
+    else:
+        tau = np.minimum(np.maximum(np.divide(t_s, duration_s), 0.0), 1.0)
     rest = 1.0 - tau
     s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
     ds = 30.0 * tau * tau * rest * rest / duration_s
@@ -49,14 +55,27 @@ def quintic_path(
 
     ``start`` and ``end`` are (B, …, 3) for a batch of B paths; ``duration_s`` and
     ``start_time_s`` are (B,); all are evaluated at the absolute time ``time_s``.
+    """
+    return quintic_segment(start, end - start, duration_s, start_time_s, time_s)
+
+
+def quintic_segment(
+    start: np.ndarray,
+    delta: np.ndarray,
+    duration_s: np.ndarray,
+    start_time_s: np.ndarray,
+    time_s: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``quintic_path`` given the displacement ``delta = end − start`` (B, …, 3) [m]: a caller
+    that follows one segment for many ticks computes it once, not on every tick.
+
     A batch of one path (the real robot's) scales in scalar arithmetic: the same
     operations in the same order, so the same bits, without an array call per operation.
     """
     if len(duration_s) == 1:
-        duration_s, start_time_s = duration_s[0], start_time_s[0]
+        duration_s, start_time_s = float(duration_s[0]), float(start_time_s[0])
     s, ds, dds = quintic_scaling(time_s - start_time_s, duration_s)
-    if np.ndim(s):  # one scaling per path, over the path's trailing axes
+    if isinstance(s, np.ndarray):  # one scaling per path, over the path's trailing axes
         shape = s.shape + (1,) * (start.ndim - s.ndim)
         s, ds, dds = s.reshape(shape), ds.reshape(shape), dds.reshape(shape)
-    delta = end - start
     return start + s * delta, ds * delta, dds * delta

@@ -19,7 +19,7 @@ from trifinger_hrl.control.quintic import (
     PEAK_ACCEL_FACTOR,
     PEAK_SPEED_FACTOR,
     check_durations,
-    quintic_path,
+    quintic_segment,
 )
 from trifinger_hrl.task import Trajectory
 
@@ -58,8 +58,9 @@ def segment_duration_s(start: np.ndarray, end: np.ndarray, timing: CarryTiming) 
 class CarryPlans:
     """Carry plans of ``n`` episodes; ``start`` sets one, ``evaluate`` reads many.
 
-    The segment each episode follows is kept in ``_current_*`` arrays, so a tick
-    gathers nothing; they move on only at the tick the earliest next segment begins.
+    The segment each episode follows is kept in ``_current_*`` arrays, with its
+    displacement ``end − start``, so a tick gathers and subtracts nothing; they move on
+    only at the tick the earliest next segment begins.
     """
 
     def __init__(self, n: int, max_segments: int, timing: CarryTiming = CarryTiming()) -> None:
@@ -70,7 +71,7 @@ class CarryPlans:
         self.begin_s = np.full((n, max_segments + 1), np.inf)  # padding never begins
         self.segment = np.zeros(n, dtype=int)  # the segment being followed
         self._current_start = np.zeros((n, 3))
-        self._current_end = np.zeros((n, 3))
+        self._current_delta = np.zeros((n, 3))  # segment end − start [m]
         self._current_duration_s = np.ones(n)
         self._current_begin_s = np.zeros(n)
         self._next_begin_s = np.full(n, np.inf)  # when each episode's next segment begins
@@ -108,7 +109,9 @@ class CarryPlans:
     def _follow(self, episodes: np.ndarray, segments: np.ndarray) -> None:
         self.segment[episodes] = segments
         self._current_start[episodes] = self.start_pos[episodes, segments]
-        self._current_end[episodes] = self.end_pos[episodes, segments]
+        self._current_delta[episodes] = (
+            self.end_pos[episodes, segments] - self.start_pos[episodes, segments]
+        )
         self._current_duration_s[episodes] = self.duration_s[episodes, segments]
         self._current_begin_s[episodes] = self.begin_s[episodes, segments]
         self._next_begin_s[episodes] = self.begin_s[episodes, segments + 1]
@@ -119,9 +122,9 @@ class CarryPlans:
         of ``episodes`` (an index array or slice)."""
         if time_s >= self._earliest_next_s:
             self._advance(time_s)
-        return quintic_path(
+        return quintic_segment(
             self._current_start[episodes],
-            self._current_end[episodes],
+            self._current_delta[episodes],
             self._current_duration_s[episodes],
             self._current_begin_s[episodes],
             time_s,

@@ -145,9 +145,12 @@ class GraspAndCarry:
         self.choose_contacts = choose_contacts
         self.kinematics = kinematics or TriFingerKinematics().batch()
         self.n = n
+        self._episodes = np.arange(n)  # every episode's index
         self.qp = GraspForceQP(config.qp)
         self.estimator = CubeStateEstimator(n, config.estimate)
         self._position_mode = config.carry_mode == "position"
+        # the integral's gain per tick: ``gain * dt * e`` groups as ``(gain * dt) * e``
+        self._integral_gain_per_tick = config.integral_gain_per_s * robot.CONTROL_DT_S
         self.trajectories: list[Trajectory] = []
 
     # -- episode ------------------------------------------------------------------
@@ -161,6 +164,8 @@ class GraspAndCarry:
         self.trajectories = list(trajectories)
         self.estimator.reset()
         self.phase = np.full(n, APPROACH)
+        # (N,) ``phase == CARRY`` and whether all are, kept by ``_enter``: read every tick
+        self._carrying, self._all_carrying = np.zeros(n, dtype=bool), False
         self.phase_start_s = np.zeros(n)
         self.drops = np.zeros(n, dtype=int)
         self.total_drops = 0  # of all episodes
@@ -214,8 +219,7 @@ class GraspAndCarry:
         time_s = t * robot.CONTROL_DT_S
         q, dq = robots.position_rad, robots.velocity_radps
         kinematics, estimator = self.kinematics, self.estimator
-        carrying = self.phase == CARRY
-        all_carrying = all_true(carrying)
+        carrying, all_carrying = self._carrying, self._all_carrying
         if self._position_mode and all_carrying:
             tips, jacobians = kinematics.tip_positions(q), None  # J only with the QP (100 Hz)
         else:
@@ -230,8 +234,7 @@ class GraspAndCarry:
             self._resume_after_pause(t, time_s)
         if estimator.changed or time_s >= self._next_event_s:
             self._change_phases(t, time_s, tips, camera)
-            carrying = self.phase == CARRY
-            all_carrying = all_true(carrying)
+            carrying, all_carrying = self._carrying, self._all_carrying
 
         if all_carrying:  # the common tick: no gathering
             torque, position = self._carry_command(
@@ -302,6 +305,9 @@ class GraspAndCarry:
         self.phase[i] = phase
         self.phase_start_s[i] = time_s
         self.phase_changes[i].append((time_s, PHASES[phase]))
+        # a new array, never written in place: the estimator keeps the one it was given
+        self._carrying = self.phase == CARRY
+        self._all_carrying = all_true(self._carrying)
 
     def _start_approach(self, i: int, t: int, time_s: float, tips, quat_xyzw) -> None:
         cfg = self.config
@@ -417,7 +423,7 @@ class GraspAndCarry:
         releasing = self.phase[f] == RELEASE
         if releasing.any():
             r = np.flatnonzero(releasing)
-            episodes = np.arange(self.n)[f][r]
+            episodes = self._episodes[f][r]
             ref[r], vel[r], _ = quintic_path(
                 self._release_start[episodes],
                 self._release_end[episodes],
@@ -444,12 +450,12 @@ class GraspAndCarry:
         time_s = t * robot.CONTROL_DT_S
         ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
         error = ref_pos - cube_est
-        integral = self._integral[c] + cfg.integral_gain_per_s * robot.CONTROL_DT_S * error
+        integral = self._integral[c] + self._integral_gain_per_tick * error
         integral = np.minimum(np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m)
         cube_target = ref_pos + integral
         floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
-        if cube_target[:, 2].min() < floor_m:
-            low = cube_target[:, 2] < floor_m
+        low = cube_target[:, 2] < floor_m
+        if any_true(low):
             # the table: a target below resting height drags the cube along it (and out of
             # the grasp); floor the target and keep the integral from winding up against it
             integral[low, 2] = np.maximum(
@@ -459,7 +465,7 @@ class GraspAndCarry:
             cube_target[low, 2] = np.maximum(cube_target[low, 2], floor_m)
         self._integral[c] = integral
         offsets = self._tip_offsets[c]
-        tip_ref = cube_target[:, None, :] + offsets
+        tip_ref = cube_target[:, None] + offsets
         position_mode = self._position_mode
         if t >= self._earliest_qp_t:
             self._solve_qp(c, t, q, all_jacobians, ref_acc)
@@ -488,14 +494,12 @@ class GraspAndCarry:
         """Grasp forces (and, in position mode, DLS matrices and Jᵀf) of the episodes of
         ``c`` whose QP is due at tick ``t``; the rows of the other arrays are ``c``'s."""
         due = t >= self._qp_due_t[c]
-        episodes = np.arange(self.n)[c]
-        if due.any():
-            fresh = episodes[due]
-            accelerations = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
-            wrenches = np.concatenate([accelerations, np.zeros_like(accelerations)], axis=1)
-            self._forces[fresh] = solve_grasp_forces(
-                [self._qp_problems[i] for i in fresh], wrenches
-            )
+        if any_true(due):
+            fresh = self._episodes[c][due]
+            wrenches = np.zeros((len(fresh), 6))  # [force, torque]: no torque about the centre
+            wrenches[:, :3] = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
+            forces = solve_grasp_forces([self._qp_problems[i] for i in fresh], wrenches)
+            self._forces[fresh] = forces
             self._qp_due_t[fresh] = t + self.config.qp_period_ticks
             if self._position_mode:
                 if all_jacobians is None:
@@ -503,6 +507,6 @@ class GraspAndCarry:
                 else:
                     jacobians = all_jacobians[fresh]
                 self._dls[fresh] = dls_matrix(jacobians)
-                jf = self._forces[fresh][:, :, None, :] @ jacobians  # Jᵀ f per finger
+                jf = forces[:, :, None, :] @ jacobians  # Jᵀ f per finger
                 self._force_torque[fresh] = jf.reshape(len(fresh), robot.N_JOINTS)
         self._earliest_qp_t = self._qp_due_t.min()
