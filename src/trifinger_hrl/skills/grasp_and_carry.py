@@ -220,8 +220,10 @@ class GraspAndCarry:
         q, dq = robots.position_rad, robots.velocity_radps
         kinematics, estimator = self.kinematics, self.estimator
         carrying, all_carrying = self._carrying, self._all_carrying
-        if self._position_mode and all_carrying:
-            tips, jacobians = kinematics.tip_positions(q), None  # J only with the QP (100 Hz)
+        # a position-mode carry needs J only for the QP (100 Hz), which takes the due
+        # episodes' own; on one episode's QP tick (N = 1) one pass gives tips and J
+        if self._position_mode and all_carrying and (self.n > 1 or t < self._earliest_qp_t):
+            tips, jacobians = kinematics.tip_positions(q), None
         else:
             tips, jacobians = kinematics.tips_and_jacobians(q)
         gravity = kinematics.gravity(q)
