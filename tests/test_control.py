@@ -122,6 +122,13 @@ def test_tip_jacobians_match_finite_differences(kin):
                 np.testing.assert_allclose(numeric[other], 0.0, atol=1e-9)
 
 
+def test_the_one_pass_tips_are_the_forward_kinematics_tips_bit_for_bit(kin):
+    """A carry's QP tick takes its tips from ``tips_and_jacobians``, the others from
+    ``tip_positions``: the two must agree to the bit, or the QP ticks' commands change."""
+    for q in random_configurations(20):
+        assert kin.tips_and_jacobians(q)[0].tobytes() == kin.tip_positions(q).tobytes()
+
+
 def test_gravity_torque_is_the_gradient_of_potential_energy(kin):
     h = 1e-6
     for q in random_configurations(3):
