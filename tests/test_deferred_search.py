@@ -96,3 +96,42 @@ def test_a_worker_whose_search_fails_gives_no_answer():
         assert future.done() and search.take(0, view(), 1.0) is None
     finally:
         search.close()
+
+
+def test_the_policy_takes_the_search_only_once_its_latency_has_passed():
+    from trifinger_hrl import robot
+    from trifinger_hrl.planner.learned import ContactPlannerPolicy
+    from trifinger_hrl.platform.arrays import CameraFrames
+    from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+    from trifinger_hrl.task import sample_trajectory
+
+    config = SkillConfig(regrasp_candidates=8, regrasp_search_latency_s=0.46)
+    policy = ContactPlannerPolicy(None, config)
+    policy.reset(sample_trajectory(0))
+    camera = CameraFrames(np.array([[0.12, 0.05, 0.0325]]), np.array([[0.0, 0.0, 0.0, 1.0]]),
+                          np.zeros(1), np.ones(1))  # fmt: skip
+    # the cube near the arena's edge, where the planned contacts are out of reach
+    planned = contacts_from_action(np.zeros(6), 0.0)
+    searched = policy.search.clock.search(
+        planned, CubeView(0, camera.position_m[0], 0.0, np.zeros(3))
+    )
+    assert not np.array_equal(searched.points_cube_m, planned.points_cube_m)  # it finds better
+
+    def chosen(t):
+        """The re-grasp's contacts when the approach begins at tick ``t``, after a drop
+        seen on tick 1 000 (its search starts on the next)."""
+        policy.skills.drops[0] = 1
+        policy._search_due[0] = True
+        policy._start_searches(1_001, camera)
+        cube = CubeView(t, camera.position_m[0].copy(), 0.0, np.zeros(3))
+        return policy._choose_contacts(0, cube)
+
+    late = chosen(1_001 + int(0.45 / robot.CONTROL_DT_S))
+    np.testing.assert_array_equal(late.points_cube_m, planned.points_cube_m)
+    in_time = chosen(1_001 + int(0.46 / robot.CONTROL_DT_S))
+    np.testing.assert_array_equal(in_time.points_cube_m, searched.points_cube_m)
+    assert policy.search.started[0] == 2 and policy.search.taken[0] == 1
+    # before any drop, the planner's contacts, and no search runs
+    policy.skills.drops[0] = 0
+    first = policy._choose_contacts(0, CubeView(0, camera.position_m[0], 0.0, np.zeros(3)))
+    np.testing.assert_array_equal(first.points_cube_m, planned.points_cube_m)

@@ -43,6 +43,10 @@ def test_the_planner_keeps_its_contacts_until_the_first_drop(trajectory):
     first = policy._choose_contacts(0, EDGE)
     assert np.array_equal(first.points_cube_m, planned.points_cube_m)
     policy.skills.drops[0] = 1
+    no_search = policy._choose_contacts(0, EDGE)  # no search ran for this re-grasp
+    assert np.array_equal(no_search.points_cube_m, planned.points_cube_m)
+    latency_s = policy.config.regrasp_search_latency_s
+    policy.search.start(0, planned, EDGE, time_s=-latency_s)  # its answer is due at EDGE.t
     regrasp = policy._choose_contacts(0, EDGE)
     assert _capacity_kg(regrasp) > _capacity_kg(planned)
     default = load_policy("heuristic")

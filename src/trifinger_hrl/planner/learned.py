@@ -22,25 +22,32 @@ taught nothing (deterministic evaluation −30 814, see README).
 
 With ``SkillConfig.regrasp_candidates`` > 0 (off by default), a grasp after a drop
 takes the strongest of the planner's contacts and that many fixed candidates over the
-whole contact space instead (``strong_regrasp``). With ``SkillConfig.regrasp_table``
-(off by default) it takes the strongest of the shipped table's candidates around the
-cube's pose, looked up in microseconds (``regrasp_table``).
+whole contact space instead (``strong_regrasp``). That search is slow (0.2–0.4 s for
+64), so it runs beside the tick (``deferred_search``): it starts once the re-grasp's
+planned contacts are known, and the approach takes its answer only if it is there
+(in simulation: ``regrasp_search_latency_s`` after the start; on the robot, after
+``search_in_worker``: once a worker process returned it), else the planner's. With
+``SkillConfig.regrasp_table`` (off by default) it takes the strongest of the shipped
+table's candidates around the cube's pose, looked up in microseconds (``regrasp_table``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from trifinger_hrl import robot
 from trifinger_hrl.flags import any_true
-from trifinger_hrl.geometry import Contacts
+from trifinger_hrl.geometry import Contacts, reduced_yaw
 from trifinger_hrl.planner.contact_space import (
     ACTION_DIM,
     LEARNED_ACTION_SCALE,
     contacts_from_action,
 )
+from trifinger_hrl.planner.deferred_search import DeferredSearch, SimulatedLatency, WorkerProcess
 from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
 from trifinger_hrl.planner.regrasp_table import shipped_table
@@ -91,13 +98,16 @@ class ContactPlannerPolicy(Policy):
         self.n = n
         config = config or SkillConfig()
         self.skills = GraspAndCarry(self._choose_contacts, config, kinematics, n)
-        self._regrasp = None  # re-grasps after a drop take the planner's contacts
+        self.config = config
+        self._regrasp = None  # re-grasps after a drop take the planner's contacts…
+        self.search: DeferredSearch | None = None  # …or the answer of this search
         if config.regrasp_candidates:
-            self._regrasp = StrongestContacts(
-                config.regrasp_candidates, config.qp.friction_coefficient
+            search = _strongest_search(config.regrasp_candidates, config.qp.friction_coefficient)
+            self.search = DeferredSearch(
+                SimulatedLatency(search, config.regrasp_search_latency_s), n
             )
         elif config.regrasp_table:
-            self._regrasp = shipped_table()
+            self._regrasp = shipped_table()  # looked up in microseconds: on the tick
         self.planner = planner
         self.name = name or self.name
         self.actions = np.zeros((n, ACTION_DIM))
@@ -121,6 +131,7 @@ class ContactPlannerPolicy(Policy):
         for i, trajectory in enumerate(self.trajectories):
             self._switch_steps[i, : len(trajectory)] = trajectory.start_steps
         self._earliest_switch = 0  # the next step at which some episode's goal changes
+        self._search_due = np.zeros(self.n, dtype=bool)  # a drop: search on the next tick
 
     @property
     def decision_due(self) -> bool:
@@ -186,22 +197,62 @@ class ContactPlannerPolicy(Policy):
                     t, camera.position_m[i], camera.orientation_xyzw[i], i
                 )
                 self.set_action(self.planner(observation), i)
+        if self.search is not None and any_true(self._search_due):
+            self._start_searches(t, camera)
         commands = self.skills.step_batch(t, robots, camera)
         if t + 1 >= self._earliest_switch or self.skills.total_drops != self._total_drops_seen:
             drops = self.skills.drops
             goal_next = (self._switch_steps <= t + 1).sum(axis=1) - 1
-            changed = (drops > self._drops_seen) | (goal_next != self._goal_seen)
+            dropped = drops > self._drops_seen
+            changed = dropped | (goal_next != self._goal_seen)
+            self._search_due |= dropped
             self._drops_seen, self._total_drops_seen = drops.copy(), self.skills.total_drops
             self._goal_seen = goal_next
             self.decisions_due |= changed
             self._earliest_switch = self._switch_steps[np.arange(self.n), goal_next + 1].min()
         return commands
 
+    def search_in_worker(self) -> None:
+        """Run the re-grasp search in a worker process, on the robot's own time (a
+        search pending is dropped); without a search, nothing changes."""
+        if self.search is not None:
+            config = self.config
+            self.search.close()
+            make = partial(
+                _strongest_search, config.regrasp_candidates, config.qp.friction_coefficient
+            )
+            self.search = DeferredSearch(WorkerProcess(make), self.n)
+
+    def _start_searches(self, t: int, camera: CameraFrames) -> None:
+        """Start the re-grasp search of each episode that dropped the cube, for its
+        planned contacts at the cube's pose now."""
+        for i in np.flatnonzero(self._search_due):
+            view = CubeView(
+                t,
+                camera.position_m[i].copy(),
+                reduced_yaw(camera.orientation_xyzw[i]),
+                self.trajectories[i].active_goal(t),
+            )
+            self.search.start(i, self._planned(i, view), view, t * robot.CONTROL_DT_S)
+        self._search_due[:] = False
+
+    def _planned(self, episode: int, view: CubeView) -> Contacts:
+        return contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
+
     def _choose_contacts(self, episode: int, view: CubeView) -> Contacts:
-        planned = contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
-        if self._regrasp is None or not self.skills.drops[episode]:
+        planned = self._planned(episode, view)
+        if not self.skills.drops[episode]:
             return planned
-        return self._regrasp.choose(planned, view)
+        if self.search is not None:
+            answer = self.search.take(episode, view, view.t * robot.CONTROL_DT_S)
+            return planned if answer is None else answer
+        return planned if self._regrasp is None else self._regrasp.choose(planned, view)
+
+
+def _strongest_search(count: int, friction_coefficient: float):
+    """``StrongestContacts.choose`` of ``count`` candidates (module level: a worker
+    process builds it by name)."""
+    return StrongestContacts(count, friction_coefficient).choose
 
 
 def sb3_planner(model) -> Planner:

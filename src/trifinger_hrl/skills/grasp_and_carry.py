@@ -109,6 +109,8 @@ class SkillConfig:
     qp_period_ticks: int = 10  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 100 Hz
     replan_after_pause_s: float = 0.05  # not stepped this long (a safety hold): re-plan
     regrasp_candidates: int = 0  # after a drop: the strongest of the planner's and these many
+    # the search's answer counts this long after it began (simulation; ≥ its p99) [s]
+    regrasp_search_latency_s: float = 0.46
     regrasp_table: bool = False  # after a drop: the strongest candidate, looked up
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
@@ -123,6 +125,10 @@ class SkillConfig:
         check_durations("release_s", self.release_s)
         if self.regrasp_candidates < 0:
             raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
+        if not self.regrasp_search_latency_s >= 0.0:
+            raise ValueError(
+                f"regrasp_search_latency_s must be ≥ 0, got {self.regrasp_search_latency_s}"
+            )
         if self.regrasp_candidates and self.regrasp_table:
             raise ValueError(
                 "regrasp_candidates and regrasp_table are two ways to re-grasp: pick one"
