@@ -13,8 +13,16 @@ import pytest
 import trifinger_hrl
 from trifinger_hrl import robot
 from trifinger_hrl.extras import EXTRA_OF_MODULE
+from trifinger_hrl.flags import all_finite
+from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.command import JointCommand
-from trifinger_hrl.platform.safety import SIMULATION_SAFETY, SafetyConfig, SafetyLayer
+from trifinger_hrl.platform.safety import (
+    SIMULATION_SAFETY,
+    SafetyConfig,
+    SafetyLayer,
+    _all_valid,
+    _finite_rows,
+)
 from trifinger_hrl.runtime.episode import run_episode
 from trifinger_hrl.task import parse_trajectory
 
@@ -140,6 +148,78 @@ def test_filter_matches_the_rules_joint_by_joint():
         else:
             np.testing.assert_array_equal(safe.position, position_ref)
         assert layer.counts.command_over_limits - before == int(over)
+
+
+@pytest.mark.parametrize("shape", [(1, 9), (3, 9), (64, 9), (1,), (64,)])
+def test_all_finite_flags_every_nan_and_inf(shape):
+    rng = np.random.default_rng(1)
+    values = rng.normal(0.0, 10.0, shape)
+    assert all_finite(values) and all_finite(values, values[..., :2], np.zeros(3))
+    for bad in (np.nan, np.inf, -np.inf):
+        for index in range(values.size):
+            spoilt = values.copy()
+            spoilt.flat[index] = bad
+            assert not all_finite(spoilt)
+            assert not all_finite(values, spoilt)
+            assert not all_finite(spoilt.T)  # not contiguous
+    assert not all_finite(np.array([np.inf, -np.inf]))  # their sum is NaN
+
+
+def test_all_valid_commands_pass_the_exact_test_of_each_row():
+    """Rows: finite targets, no targets (NaN), some targets NaN, a NaN or inf torque.
+    ``_all_valid`` is sure for the common batches (all with targets, or none with any)."""
+    nan, ok = np.full(9, np.nan), np.zeros(9)
+    partly = ok.copy()
+    partly[3] = np.nan
+    bad_torque = ok.copy()
+    bad_torque[8] = np.inf
+    for torque_rows, position_rows, sure, valid in [
+        ([ok], [ok], True, True),
+        ([ok], [nan], True, True),
+        ([ok, ok], [nan, nan], True, True),
+        ([ok, ok], [ok, nan], False, True),  # not sure: the exact test decides
+        ([ok], [partly], False, False),
+        ([bad_torque], [nan], False, False),
+        ([bad_torque], [ok], False, False),
+        ([ok, ok], [nan, partly], False, False),
+    ]:
+        torque, position = np.array(torque_rows), np.array(position_rows)
+        exact = _finite_rows(torque) & (np.isnan(position).all(axis=1) | _finite_rows(position))
+        assert _all_valid(torque, position) == sure
+        assert bool(exact.all()) == valid
+
+
+@pytest.mark.parametrize("n", [1, 4])
+def test_every_command_given_is_within_the_limits(n):
+    """The episode loop sends the layer's commands as they are: on every path (filtered,
+    held, bad, lost tracking) torques and joint targets must be inside the limits."""
+    rng = np.random.default_rng(2)
+    layer = SafetyLayer(SIMULATION_SAFETY, n=n)
+    low, high = robot.JOINT_POS_LOW_RAD, robot.JOINT_POS_HIGH_RAD
+    for t in range(3000):
+        q = rng.uniform(low - 0.1, high + 0.1, (n, 9))
+        dq = rng.normal(0.0, 20.0, (n, 9))
+        torque = rng.normal(0.0, 2.0, (n, 9))
+        position = rng.uniform(low - 1.0, high + 1.0, (n, 9))
+        position[rng.random(n) < 0.3] = np.nan  # no targets
+        for values in (q, torque, position):
+            values[rng.random((n, 9)) < 0.005] = rng.choice([np.nan, np.inf, -np.inf])
+        camera = CameraFrames(
+            rng.normal(0.0, 0.01, (n, 3)),
+            np.tile([0.0, 0, 0, 1], (n, 1)),
+            np.full(n, t // 100 / 10),
+            (rng.random(n) > 0.05).astype(float),  # lost tracking now and then
+        )
+        wanted = JointCommands(torque, position)
+        act = (lambda *a: 1 / 0) if t % 500 == 7 else (lambda *a, wanted=wanted: wanted)
+        safe = layer.command_batch(t, RobotStates(q, dq), camera, act)
+        assert np.all(np.abs(safe.torque_Nm) <= robot.TORQUE_LIMIT_NM)
+        targets = safe.position_rad
+        assert np.all(np.isnan(targets) | ((targets >= low) & (targets <= high)))
+        assert np.all(np.isnan(targets).all(axis=1) | np.isfinite(targets).all(axis=1))
+    counts = [layer.counts_of(i) for i in range(n)]
+    for name in ("bad_robot_observation", "bad_command", "tracking_lost", "policy_error"):
+        assert all(getattr(c, name) > 0 for c in counts), name
 
 
 def test_nan_observation_and_nan_command_give_a_safe_hold():

@@ -16,6 +16,12 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand
 
 
+def row_bound(values: np.ndarray) -> np.ndarray:
+    """A bound of one value per column, (k,), as a (1, k) bound of (N, k) arrays:
+    broadcasting across ndim costs ~1.5 µs per ufunc on the loop's (1, 9) arrays."""
+    return np.array(values, dtype=float).reshape(1, -1)
+
+
 @dataclass(frozen=True)
 class RobotStates:
     """Joint states of N robots."""

@@ -29,7 +29,6 @@ held episode do not pause), and a policy that raises gives every episode a safe 
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -37,8 +36,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from trifinger_hrl import robot
-from trifinger_hrl.flags import any_true
-from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
+from trifinger_hrl.flags import all_finite, all_true, any_true
+from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates, row_bound
 from trifinger_hrl.platform.command import JointCommand, clip_joint_targets, clip_torque
 
 ActFunction = Callable[[int, object, object], JointCommand]
@@ -96,17 +95,30 @@ def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
     return np.isfinite(total)
 
 
+def _all_valid(torque: np.ndarray, position: np.ndarray) -> bool:
+    """Whether every command is valid (finite torque, and finite joint targets or none:
+    all NaN) for sure; ``False`` leads to the exact test of each row. Commands without
+    targets are common: their test (~2 µs) is a sixth of the exact one."""
+    if all_finite(torque, position):
+        return True
+    return all_finite(torque) and all_true(np.isnan(position))
+
+
+def answer_as_batch(answer: object) -> JointCommands:
+    """A one-episode policy's answer as a batch of one; an answer that is not a
+    ``JointCommand`` is a NaN row (a bad command)."""
+    if not isinstance(answer, JointCommand):
+        nan = np.full((1, robot.N_JOINTS), np.nan)
+        return JointCommands(nan, nan.copy())
+    return JointCommands.of(answer)
+
+
 def one_episode_act(act: ActFunction, robot_observation, camera_observation) -> BatchActFunction:
     """``act`` (a one-episode policy of the official observation objects) as the batch
-    form ``command_batch`` asks; an answer that is not a ``JointCommand`` is a NaN row
-    (a bad command)."""
+    form ``command_batch`` asks (its answer through ``answer_as_batch``)."""
 
     def act_batch(t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
-        command = act(t, robot_observation, camera_observation)
-        if not isinstance(command, JointCommand):
-            nan = np.full((1, robot.N_JOINTS), np.nan)
-            return JointCommands(nan, nan.copy())
-        return JointCommands.of(command)
+        return answer_as_batch(act(t, robot_observation, camera_observation))
 
     return act_batch
 
@@ -137,15 +149,16 @@ class TrackingMonitor:
         """
         stamp = camera.timestamp_s
         position = camera.position_m
+        confidence = camera.confidence
         if (
-            math.isfinite(position.sum() + camera.orientation_xyzw.sum() + stamp.sum())
-            and camera.confidence.min() > 0.0
+            all_finite(position, camera.orientation_xyzw, stamp, confidence)
+            and min(confidence.tolist()) > 0.0  # exact: every confidence is finite
         ):
             usable = check
         else:
             usable = (
                 check
-                & (camera.confidence > 0.0)
+                & (confidence > 0.0)
                 & _finite_rows(position, camera.orientation_xyzw, stamp[:, None])
             )
         new = usable & (stamp != self._last_stamp)
@@ -201,13 +214,18 @@ class SafetyLayer:
         self._soft_high = robot.JOINT_POS_HIGH_RAD - config.joint_soft_margin_rad
         self._soft_mid = (self._soft_low + self._soft_high) / 2
         self._soft_half_range = (self._soft_high - self._soft_low) / 2
+        self._soft_rows = row_bound(self._soft_low), row_bound(self._soft_high)
         # mid and half width of every bound the stacked test in ``filter_batch`` checks
         torque_half = np.full(robot.N_JOINTS, robot.TORQUE_LIMIT_NM)
         speed_half = np.full(robot.N_JOINTS, config.velocity_threshold_radps)
         zero = np.zeros(robot.N_JOINTS)
         self._bounds = (
-            np.concatenate((zero, _JOINT_MID_RAD, self._soft_mid, zero)),
-            np.concatenate((torque_half, _JOINT_HALF_RANGE_RAD, self._soft_half_range, speed_half)),
+            row_bound(np.concatenate((zero, _JOINT_MID_RAD, self._soft_mid, zero))),
+            row_bound(
+                np.concatenate(
+                    (torque_half, _JOINT_HALF_RANGE_RAD, self._soft_half_range, speed_half)
+                )
+            ),
         )
 
     # -- counts ---------------------------------------------------------------------
@@ -248,7 +266,7 @@ class SafetyLayer:
         """Safe commands of every episode for the next tick; never raises."""
         counts, n = self.count_arrays, self.n
         q, dq = robots.position_rad, robots.velocity_radps
-        observed = self._all if math.isfinite(q.sum() + dq.sum()) else _finite_rows(q, dq)
+        observed = self._all if all_finite(q, dq) else _finite_rows(q, dq)
         try:
             fine = self.tracking.ok(t, camera, observed)  # tracked (and so observed)
         except (AttributeError, TypeError, ValueError, IndexError):
@@ -285,8 +303,8 @@ class SafetyLayer:
                 return JointCommands(torque, position)
         wanted_torque, wanted_position = commands.torque_Nm, commands.position_rad
         good = fine
-        if not math.isfinite(wanted_torque.sum() + wanted_position.sum()):
-            # some rows have no joint targets (NaN), or a bad value
+        if not _all_valid(wanted_torque, wanted_position):
+            # some rows have no joint targets (NaN), some a bad value
             targets = ~np.isnan(wanted_position).all(axis=1)
             valid = _finite_rows(wanted_torque) & (~targets | _finite_rows(wanted_position))
             bad = fine & ~valid
@@ -332,7 +350,7 @@ class SafetyLayer:
         mid, half = self._bounds
         stacked = np.concatenate((torque, position, q, dq), axis=1)
         beyond = np.abs(stacked - mid) > half  # a NaN target compares False
-        safe_position = clip_joint_targets(position, self._soft_low, self._soft_high)
+        safe_position = clip_joint_targets(position, *self._soft_rows)
         if not any_true(beyond):
             return torque, safe_position
         near = beyond.any(axis=1)
