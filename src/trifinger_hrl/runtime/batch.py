@@ -36,7 +36,7 @@ from tqdm import tqdm
 from trifinger_hrl import robot
 from trifinger_hrl.flags import any_true
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotObservations
-from trifinger_hrl.platform.command import clip_joint_targets, clip_torque
+from trifinger_hrl.platform.command import clip_joint_targets
 from trifinger_hrl.platform.safety import SafetyConfig, SafetyLayer
 from trifinger_hrl.runtime.results import EpisodeResult, EpisodeTrace, fractions
 from trifinger_hrl.task import Trajectory, step_costs
@@ -188,9 +188,9 @@ class BatchLoop:
             self.ticks += 1
             safe = None
             if t + 1 < n_steps:
+                # within the limits: the safety layer clips every command it gives
                 safe = safety.command_batch(t, robots, camera, act)
-                self._torque = clip_torque(safe.torque_Nm)
-                self._position = clip_joint_targets(safe.position_rad)
+                self._torque, self._position = safe.arrays()
                 if timer is not None:
                     timer.add(platform_s, clock() - tick_start - platform_s)
             self.camera, self.k = camera, last + 1

@@ -14,7 +14,7 @@ import numpy as np
 from trifinger_hrl import robot
 from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
 from trifinger_hrl.platform.frontend import FrontendBatch
-from trifinger_hrl.platform.safety import SafetyConfig, one_episode_act
+from trifinger_hrl.platform.safety import SafetyConfig, answer_as_batch
 from trifinger_hrl.runtime.batch import BatchLoop, TickHook, TickTimer
 from trifinger_hrl.runtime.policy import Policy
 from trifinger_hrl.runtime.results import EpisodeResult
@@ -35,10 +35,10 @@ class ObservationPolicy:
 
     def act_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
         frontend = self.frontend
-        act = one_episode_act(
-            self.policy.act, frontend.robot_observation_obj, frontend.camera_observation_obj
-        )
-        return act(t, robots, camera)
+        answer = self.policy.act(
+            t, frontend.robot_observation_obj, frontend.camera_observation_obj
+        )  # not through ``one_episode_act``: a closure per tick costs ~0.5 µs
+        return answer_as_batch(answer)
 
     @property
     def drops_per_episode(self) -> np.ndarray:
