@@ -125,6 +125,17 @@ class JointCommands:
         return self.torque_Nm, self.position_rad
 
     @classmethod
+    def trusted(cls, torque_Nm: np.ndarray, position_rad: np.ndarray) -> JointCommands:
+        """Commands from arrays already known to be (N, 9): skips the checks (~0.5 µs).
+
+        For the safety layer's own output, built every tick from checked rows.
+        """
+        commands = object.__new__(cls)
+        object.__setattr__(commands, "torque_Nm", torque_Nm)
+        object.__setattr__(commands, "position_rad", position_rad)
+        return commands
+
+    @classmethod
     def of(cls, command: JointCommand) -> JointCommands:
         """One command as a one-row batch (no target: a row of NaN)."""
         position = np.full(robot.N_JOINTS, np.nan) if command.position is None else command.position

@@ -325,8 +325,8 @@ class SafetyLayer:
     def _with_rows(self, torque, position, rows, rows_torque, rows_position) -> JointCommands:
         """``torque`` and ``position`` (None: every row) with ``rows`` replaced."""
         if torque is None:
-            if isinstance(rows, slice):
-                return JointCommands(rows_torque, rows_position)
+            if isinstance(rows, slice):  # every row: (N, 9) arrays of the layer's own
+                return JointCommands.trusted(rows_torque, rows_position)
             torque = np.zeros((self.n, robot.N_JOINTS))
             position = np.full((self.n, robot.N_JOINTS), np.nan)
         torque[rows], position[rows] = rows_torque, rows_position
