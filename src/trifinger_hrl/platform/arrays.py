@@ -16,6 +16,12 @@ from trifinger_hrl import robot
 from trifinger_hrl.platform.command import JointCommand
 
 
+def row_bound(values: np.ndarray) -> np.ndarray:
+    """A bound of one value per column, (k,), as a (1, k) bound of (N, k) arrays:
+    broadcasting across ndim costs ~1.5 µs per ufunc on the loop's (1, 9) arrays."""
+    return np.array(values, dtype=float).reshape(1, -1)
+
+
 @dataclass(frozen=True)
 class RobotStates:
     """Joint states of N robots."""
@@ -117,6 +123,17 @@ class JointCommands:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return self.torque_Nm, self.position_rad
+
+    @classmethod
+    def trusted(cls, torque_Nm: np.ndarray, position_rad: np.ndarray) -> JointCommands:
+        """Commands from arrays already known to be (N, 9): skips the checks (~0.5 µs).
+
+        For the safety layer's own output, built every tick from checked rows.
+        """
+        commands = object.__new__(cls)
+        object.__setattr__(commands, "torque_Nm", torque_Nm)
+        object.__setattr__(commands, "position_rad", position_rad)
+        return commands
 
     @classmethod
     def of(cls, command: JointCommand) -> JointCommands:
