@@ -26,10 +26,10 @@ import numpy as np
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.control.load_estimate import GRAVITY_MPS2, tip_forces_world_N
 from trifinger_hrl.diagnostics.identify import Estimate, mean_estimate
 from trifinger_hrl.skills.grasp_and_carry import Phase
 
-GRAVITY_MPS2 = 9.81
 #: every joint slower than this counts as still [rad/s]
 STILL_SPEED_RADPS = 0.05
 #: the cube's centre at least this far above its resting height: off the table [m]
@@ -100,8 +100,7 @@ def still_carried_windows(log: dict[str, np.ndarray]) -> list[np.ndarray]:
 
 def tip_forces_N(q_rad: np.ndarray, torque_Nm: np.ndarray) -> np.ndarray:
     """(T, 3, 3) ``F_i = J_i⁻ᵀ (τ_i − g_i(q))``: the force each tip presses on the cube
-    with, world frame [N] (quasi-static: the arm still)."""
+    with, world frame [N] (quasi-static: the arm still; ``control.load_estimate``)."""
     kinematics = ClosedFormKinematics()
     _, jacobians = kinematics.tips_and_jacobians(np.asarray(q_rad, dtype=float))
-    load = (np.asarray(torque_Nm, dtype=float) - kinematics.gravity(q_rad)).reshape(-1, 3, 3, 1)
-    return np.linalg.solve(jacobians.swapaxes(-1, -2), load)[..., 0]  # J_iᵀ F_i = τ_i − g_i
+    return tip_forces_world_N(jacobians, torque_Nm, kinematics.gravity(q_rad))

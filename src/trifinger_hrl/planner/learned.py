@@ -52,7 +52,12 @@ from trifinger_hrl.planner.numpy_actor import InvalidModelError, NumpyActor
 from trifinger_hrl.planner.observation import planner_observation
 from trifinger_hrl.planner.regrasp_table import shipped_table
 from trifinger_hrl.planner.strong_regrasp import StrongestContacts
-from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
+from trifinger_hrl.platform.arrays import (
+    CameraFrames,
+    JointCommands,
+    RobotObservations,
+    RobotStates,
+)
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.runtime.policy import Policy
 from trifinger_hrl.skills.grasp_and_carry import (
@@ -184,7 +189,7 @@ class ContactPlannerPolicy(Policy):
     def act(self, t: int, robot_observation, camera_observation) -> JointCommand:
         commands = self.act_batch(
             t,
-            RobotStates.from_observation(robot_observation),
+            RobotObservations.from_observation(robot_observation),  # torques: the load
             CameraFrames.from_observation(camera_observation),
         )
         return commands.command()

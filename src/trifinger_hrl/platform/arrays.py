@@ -53,12 +53,16 @@ class RobotObservations(RobotStates):
 
     @classmethod
     def from_observation(cls, robot_observation) -> RobotObservations:
-        """One row from an official robot observation; push sensors it lacks are NaN."""
+        """One row from an official robot observation; torques or push sensors it lacks
+        are NaN."""
+        torque = getattr(robot_observation, "torque", None)
         tip_force = getattr(robot_observation, "tip_force", None)
         return cls(
             np.asarray(robot_observation.position, dtype=float)[None],
             np.asarray(robot_observation.velocity, dtype=float)[None],
-            np.asarray(robot_observation.torque, dtype=float)[None],
+            np.full((1, robot.N_JOINTS), np.nan)
+            if torque is None
+            else np.asarray(torque, dtype=float)[None],
             np.full((1, robot.N_FINGERS), np.nan)
             if tip_force is None
             else np.asarray(tip_force, dtype=float)[None],

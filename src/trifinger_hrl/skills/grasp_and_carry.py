@@ -12,7 +12,9 @@ Phases::
 - CARRY: the cube reference follows its carry plan (``CarryPlans``); fingertip targets are the
   reference plus the grasp's fixed offsets, plus an integral correction of the
   estimated cube error. Grasp forces come from the QP for the wrench
-  ``m (a_ref + g)``. ``carry_mode`` picks how the targets are tracked:
+  ``m (a_ref + g)`` of the nominal mass. On the QP ticks the measured joint torques
+  give an estimate of the mass carried (``carried_mass_kg``, ``control.load_estimate``),
+  which no command uses yet. ``carry_mode`` picks how the targets are tracked:
   ``"force"`` (task-space impedance + QP forces + gravity) or ``"position"``
   (joint targets for the platform PD from a damped least-squares step, with the
   same feed-forward torques; its Jacobian terms are refreshed with the QP).
@@ -48,10 +50,16 @@ from trifinger_hrl.control.joint_control import (
     tip_velocities,
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
+from trifinger_hrl.control.load_estimate import CarriedMassEstimator, LoadEstimateConfig
 from trifinger_hrl.control.quintic import check_durations, quintic_path
 from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
-from trifinger_hrl.platform.arrays import CameraFrames, JointCommands, RobotStates
+from trifinger_hrl.platform.arrays import (
+    CameraFrames,
+    JointCommands,
+    RobotObservations,
+    RobotStates,
+)
 from trifinger_hrl.platform.command import JointCommand
 from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming
 from trifinger_hrl.skills.hinge import onto_hinge
@@ -116,6 +124,7 @@ class SkillConfig:
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
     estimate: CubeEstimateConfig = field(default_factory=CubeEstimateConfig)
+    load: LoadEstimateConfig = field(default_factory=LoadEstimateConfig)
 
     def __post_init__(self) -> None:
         if self.carry_mode not in CARRY_MODES:
@@ -154,6 +163,10 @@ class GraspAndCarry:
         self._episodes = np.arange(n)  # every episode's index
         self.qp = GraspForceQP(config.qp)
         self.estimator = CubeStateEstimator(n, config.estimate)
+        #: the carried mass, sampled on the QP ticks (``carried_mass_kg``)
+        self.load = CarriedMassEstimator(
+            n, config.qp_period_ticks * robot.CONTROL_DT_S, config.load
+        )
         self._position_mode = config.carry_mode == "position"
         # the integral's gain per tick: ``gain * dt * e`` groups as ``(gain * dt) * e``
         self._integral_gain_per_tick = config.integral_gain_per_s * robot.CONTROL_DT_S
@@ -169,6 +182,7 @@ class GraspAndCarry:
         n, cfg = self.n, self.config
         self.trajectories = list(trajectories)
         self.estimator.reset()
+        self.load.reset()
         self.phase = np.full(n, APPROACH)
         # (N,) ``phase == CARRY`` and whether all are, kept by ``_enter``: read every tick
         self._carrying, self._all_carrying = np.zeros(n, dtype=bool), False
@@ -211,19 +225,34 @@ class GraspAndCarry:
         self._cube_still = np.zeros(n, dtype=bool)
         self._next_event_s = -np.inf  # run the phase changes on the first tick
 
+    @property
+    def carried_mass_kg(self) -> np.ndarray:
+        """(N,) the mass [kg] the grasp carries, as its joint torques tell
+        (``control.load_estimate``); NaN where not carrying or not yet known."""
+        return np.where(self._carrying, self.load.mass_kg, np.nan)
+
+    @property
+    def carried_mass_samples(self) -> np.ndarray:
+        """(N,) the samples behind ``carried_mass_kg`` (0 where not carrying)."""
+        return np.where(self._carrying, self.load.samples, 0)
+
     def step(self, t: int, robot_observation, camera_observation) -> JointCommand:
         """Command for the next tick from the observations of step ``t`` (N = 1)."""
         commands = self.step_batch(
             t,
-            RobotStates.from_observation(robot_observation),
+            RobotObservations.from_observation(robot_observation),
             CameraFrames.from_observation(camera_observation),
         )
         return commands.command()
 
     def step_batch(self, t: int, robots: RobotStates, camera: CameraFrames) -> JointCommands:
-        """Commands for the next tick of every episode from the observations of step ``t``."""
+        """Commands for the next tick of every episode from the observations of step ``t``.
+
+        ``robots``: ``RobotObservations``, whose joint torques feed the load estimate, or
+        bare ``RobotStates`` (no estimate)."""
         time_s = t * robot.CONTROL_DT_S
         q, dq = robots.position_rad, robots.velocity_radps
+        measured_torque = getattr(robots, "torque_Nm", None)
         kinematics, estimator = self.kinematics, self.estimator
         carrying, all_carrying = self._carrying, self._all_carrying
         # a position-mode carry needs J only for the QP (100 Hz), which takes the due
@@ -246,7 +275,7 @@ class GraspAndCarry:
 
         if all_carrying:  # the common tick: no gathering
             torque, position = self._carry_command(
-                slice(None), t, q, dq, tips, jacobians, gravity, cube_est
+                slice(None), t, q, dq, tips, jacobians, gravity, cube_est, measured_torque
             )
             if not self._position_mode:
                 position = np.full((self.n, robot.N_JOINTS), np.nan)
@@ -256,7 +285,7 @@ class GraspAndCarry:
         if any_true(carrying):
             c = np.flatnonzero(carrying)
             torque[c], position[c] = self._carry_command(
-                c, t, q[c], dq[c], tips[c], jacobians, gravity[c], cube_est[c]
+                c, t, q[c], dq[c], tips[c], jacobians, gravity[c], cube_est[c], measured_torque
             )
         f = np.flatnonzero(~carrying)
         if jacobians is None:  # carrying ended on this tick
@@ -348,6 +377,7 @@ class GraspAndCarry:
 
     def _start_carry(self, i: int, time_s: float) -> None:
         self._enter(i, CARRY, time_s)
+        self.load.reset(i)
         self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i])
         self._integral[i] = 0.0
         self._qp_due_t[i] = -1  # now
@@ -448,11 +478,12 @@ class GraspAndCarry:
         squeeze = self._normals[f] * (ramp[:, None] * self._min_normal_N[f])[:, :, None]
         return np.where(grasping, squeeze, 0.0)
 
-    def _carry_command(self, c, t, q, dq, tips, all_jacobians, gravity, cube_est):
+    def _carry_command(self, c, t, q, dq, tips, all_jacobians, gravity, cube_est, all_torque):
         """Torques and joint targets (B, 9) of the carrying episodes ``c``.
 
         ``all_jacobians``: every episode's tip Jacobians, or None where they were not
-        needed this tick (then they are computed for the QP's episodes only).
+        needed this tick (then they are computed for the QP's episodes only);
+        ``all_torque``: every episode's measured joint torques (None: not measured).
         """
         cfg = self.config
         time_s = t * robot.CONTROL_DT_S
@@ -476,7 +507,7 @@ class GraspAndCarry:
         tip_ref = cube_target[:, None] + offsets
         position_mode = self._position_mode
         if t >= self._earliest_qp_t:
-            self._solve_qp(c, t, q, all_jacobians, ref_acc)
+            self._solve_qp(c, t, q, dq, all_jacobians, ref_acc, gravity, cube_est, all_torque)
         if not position_mode:
             jacobians = all_jacobians[c]
             tip_vel = tip_velocities(jacobians, dq)
@@ -498,9 +529,10 @@ class GraspAndCarry:
         q_ref = q + apply_blocks(self._dls[c], tip_ref - tips)
         return self._force_torque[c] + gravity, q_ref
 
-    def _solve_qp(self, c, t, q, all_jacobians, ref_acc) -> None:
+    def _solve_qp(self, c, t, q, dq, all_jacobians, ref_acc, gravity, cube_est, all_torque) -> None:
         """Grasp forces (and, in position mode, DLS matrices and Jᵀf) of the episodes of
-        ``c`` whose QP is due at tick ``t``; the rows of the other arrays are ``c``'s."""
+        ``c`` whose QP is due at tick ``t``, and their load samples; the rows of the other
+        arrays are ``c``'s (``all_jacobians``' and ``all_torque``'s: every episode's)."""
         due = t >= self._qp_due_t[c]
         if any_true(due):
             fresh = self._episodes[c][due]
@@ -509,11 +541,21 @@ class GraspAndCarry:
             forces = solve_grasp_forces([self._qp_problems[i] for i in fresh], wrenches)
             self._forces[fresh] = forces
             self._qp_due_t[fresh] = t + self.config.qp_period_ticks
+            if all_jacobians is None:
+                jacobians = self.kinematics.tips_and_jacobians(q[due])[1]
+            else:
+                jacobians = all_jacobians[fresh]
+            if all_torque is not None:
+                self.load.update(
+                    fresh,
+                    jacobians,
+                    dq[due],
+                    all_torque[fresh],
+                    gravity[due],
+                    cube_est[due, 2],
+                    ref_acc[due, 2],
+                )
             if self._position_mode:
-                if all_jacobians is None:
-                    jacobians = self.kinematics.tips_and_jacobians(q[due])[1]
-                else:
-                    jacobians = all_jacobians[fresh]
                 self._dls[fresh] = dls_matrix(jacobians)
                 jf = forces[:, :, None, :] @ jacobians  # Jᵀ f per finger
                 self._force_torque[fresh] = jf.reshape(len(fresh), robot.N_JOINTS)
