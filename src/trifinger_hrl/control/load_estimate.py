@@ -22,7 +22,8 @@ then a first-order low-pass of time constant ``T = time_constant_s`` (0.5 s: a
 bandwidth of ``1 / (2π T)`` ≈ 0.3 Hz) over the samples' period ``Δt`` (10 ms).
 The estimate counts after ``min_samples`` samples (0.2 s of lifted, still carry).
 What the fingers do not carry is not felt: a cube that also rests on the wall or
-slides down in the grasp reads light, even below zero.
+slides down in the grasp reads light, even below zero. The contacts lie about 11 mm
+from the tip frames whose Jacobians ``J_i`` are, which reads about 4 % heavy.
 """
 
 from __future__ import annotations
