@@ -54,6 +54,7 @@ def test_a_simulated_answer_counts_only_after_its_declared_latency():
     search.start(1, PLANNED, view(), time_s=10.0)
     assert search.take(1, view(), 10.5) is STRONGEST
     assert search.started.tolist() == [0, 2] and search.taken.tolist() == [0, 1]
+    assert search.late.tolist() == [0, 1]  # the take at 10.4 s
     with pytest.raises(ValueError, match="latency_s"):
         SimulatedLatency(strongest, latency_s=-1.0)
 
@@ -65,6 +66,7 @@ def test_an_answer_for_another_pose_is_dropped():
         assert search.take(0, now, 1.0) is None
     search.start(0, PLANNED, view(), 0.0)
     assert search.take(0, view(x_m=0.5 * MAX_MOVE_M, yaw_rad=0.1), 1.0) is STRONGEST
+    assert search.moved[0] == 3 and search.late[0] == 0
 
 
 def test_a_worker_that_answers_late_leaves_the_planners_contacts_and_never_blocks():

@@ -108,6 +108,8 @@ class DeferredSearch:
         self._pending: list[_Pending | None] = [None] * n
         self.started = np.zeros(n, dtype=int)  # searches started per episode
         self.taken = np.zeros(n, dtype=int)  # answers taken (in time, for the same pose)
+        self.late = np.zeros(n, dtype=int)  # searches with no answer when it was wanted
+        self.moved = np.zeros(n, dtype=int)  # answers dropped: the cube moved or turned
 
     def start(self, episode: int, planned: Contacts, view: CubeView, time_s: float) -> None:
         """Begin the search for ``episode``'s next grasp; a search still pending is dropped."""
@@ -121,7 +123,11 @@ class DeferredSearch:
         if pending is None:
             return None
         answer = self.clock.answer(pending, time_s)
-        if answer is None or not _same_pose(pending.view, view):
+        if answer is None:
+            self.late[episode] += 1
+            return None
+        if not _same_pose(pending.view, view):
+            self.moved[episode] += 1
             return None
         self.taken[episode] += 1
         return answer
