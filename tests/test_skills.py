@@ -322,11 +322,19 @@ def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     assert result.drops == drops
 
 
-@pytest.mark.parametrize("angle_deg", [30, 270])
-def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg):
+#: the fast start with its legs bounded by a fingertip speed (opt-in)
+FAST_START = ("approach_leg_s=0.25,0.15,0.1", "grasp_s=0.1", "approach_tip_speed_mps=0.6")
+
+
+@pytest.mark.parametrize(
+    ("angle_deg", "settings"), [(30, ()), (270, ()), (270, FAST_START), (180, FAST_START)]
+)
+def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg, settings):
     """The cube placed 15 cm out, where the wall pushes it 3.5 mm inwards and it rests
     against it (a corner at 19.1 cm), the goal in the centre: the approach (the same path
-    as after a drop) reaches its faces, and the cube is carried to the goal (MuJoCo)."""
+    as after a drop) reaches its faces, and the cube is carried to the goal (MuJoCo).
+    The fast start's fixed legs lose the first grasp at 270° and 180°; bounded by the
+    fingertip speed, its long first leg takes longer and the grasp holds."""
     from trifinger_hrl.official import move_cube
     from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
 
@@ -335,10 +343,31 @@ def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg)
     platform = MujocoTriFingerPlatform(initial_object_pose=move_cube.Pose(position=start))
     goal = np.array([0.0, 0.0, 0.06])
     trajectory = parse_trajectory([(0, goal.tolist())])
-    policy = trifinger_hrl.load_policy("default")
+    policy = trifinger_hrl.load_policy("default", settings)
     result = run_episode(policy, trajectory, platform, 5000, safety_config=SIMULATION_SAFETY)
     assert result.drops == 0 and policy.status == Phase.CARRY.value
     assert np.linalg.norm(result.trace.cube_pos_world_m[-1] - goal) < 0.01
+
+
+def test_a_tip_speed_bound_lengthens_only_the_legs_that_would_exceed_it():
+    """Each leg lasts ``max(approach_leg_s, 1.875 d / v)``: no fingertip's quintic peaks
+    above ``v``, and a short leg keeps its time."""
+    from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+    from trifinger_hrl.skills.grasp_and_carry import GraspAndCarry
+
+    config = SkillConfig(approach_leg_s=(0.25, 0.15, 0.1), approach_tip_speed_mps=0.6)
+    skills = GraspAndCarry(lambda i, view: None, config, ClosedFormKinematics())
+    start = np.zeros((3, 3, 3))
+    end = start.copy()
+    end[0, :, 0] = [0.2, 0.1, 0.0]  # leg 1: the farthest tip goes 20 cm
+    end[1, 0, 1] = 0.03  # leg 2: 3 cm, 0.094 s at 0.6 m/s, under its 0.15 s
+    end[2, 2, 2] = 0.04  # leg 3: 4 cm, 0.125 s, over its 0.1 s
+    legs_s = skills._leg_durations_s(start, end)
+    np.testing.assert_allclose(legs_s, [1.875 * 0.2 / 0.6, 0.15, 1.875 * 0.04 / 0.6])
+    off = GraspAndCarry(lambda i, view: None, SkillConfig(), ClosedFormKinematics())
+    np.testing.assert_array_equal(off._leg_durations_s(start, end), SkillConfig().approach_leg_s)
+    with pytest.raises(ValueError, match="approach_tip_speed_mps"):
+        SkillConfig(approach_tip_speed_mps=-0.1)
 
 
 @pytest.mark.parametrize("on_hinge", [False, True])

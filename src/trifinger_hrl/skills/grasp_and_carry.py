@@ -51,7 +51,7 @@ from trifinger_hrl.control.joint_control import (
 )
 from trifinger_hrl.control.kinematics import TriFingerKinematics, apply_blocks, dls_matrix
 from trifinger_hrl.control.load_estimate import CarriedMassEstimator, LoadEstimateConfig
-from trifinger_hrl.control.quintic import check_durations, quintic_path
+from trifinger_hrl.control.quintic import PEAK_SPEED_FACTOR, check_durations, quintic_path
 from trifinger_hrl.flags import all_true, any_true
 from trifinger_hrl.geometry import Contacts, reduced_yaw, rot_z
 from trifinger_hrl.platform.arrays import (
@@ -104,6 +104,9 @@ class SkillConfig:
     unopposed_squeeze_depth_m: float = 0.001  # … for a finger nothing presses against
     lone_on_hinge: bool = False  # that finger presses through the pair's hinge (``hinge``)
     approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
+    # > 0: each approach leg lasts at least long enough that no fingertip's quintic
+    # peaks above this speed (approach_leg_s are then the shortest legs) [m/s]
+    approach_tip_speed_mps: float = 0.0
     grasp_s: float = 0.3
     release_s: float = 0.5
     release_out_m: float = 0.04  # release: fingertips back off this far sideways…
@@ -130,6 +133,10 @@ class SkillConfig:
         if self.carry_mode not in CARRY_MODES:
             raise ValueError(f"carry_mode must be one of {CARRY_MODES}, got {self.carry_mode!r}")
         check_durations("approach_leg_s", self.approach_leg_s)
+        if not self.approach_tip_speed_mps >= 0.0:
+            raise ValueError(
+                f"approach_tip_speed_mps must be ≥ 0 (0: off), got {self.approach_tip_speed_mps}"
+            )
         check_durations("grasp_s", self.grasp_s)
         check_durations("release_s", self.release_s)
         if self.regrasp_candidates < 0:
@@ -205,7 +212,7 @@ class GraspAndCarry:
         self._leg_start = np.zeros((n, 3, 3, 3))  # approach legs: [episode, leg, finger, xyz]
         self._leg_end = np.zeros((n, 3, 3, 3))
         self._leg_begin_s = np.zeros((n, 3))
-        self._leg_s = np.array(cfg.approach_leg_s)
+        self._leg_s = np.tile(np.array(cfg.approach_leg_s), (n, 1))  # (N, leg) [s]
         self._grasp_offset = np.zeros((n, 3))  # the estimator's offset once carrying
         self._grasp_offset_set = np.zeros(n, dtype=bool)
         # carry
@@ -304,7 +311,7 @@ class GraspAndCarry:
         cfg, phase = self.config, self.phase
         for i in np.flatnonzero((phase == APPROACH) & ~self._has_grasp):
             self._start_approach(i, t, time_s, tips[i], camera.orientation_xyzw[i])
-        legs_done = time_s >= self._leg_begin_s[:, -1] + self._leg_s[-1]
+        legs_done = time_s >= self._leg_begin_s[:, -1] + self._leg_s[:, -1]
         for i in np.flatnonzero((phase == APPROACH) & legs_done):
             self._enter(i, GRASP, time_s)
         for i in np.flatnonzero((phase == GRASP) & (time_s - self.phase_start_s >= cfg.grasp_s)):
@@ -330,7 +337,7 @@ class GraspAndCarry:
         times = np.select(
             [phase == APPROACH, phase == GRASP, phase == RELEASE],
             [
-                np.where(self._has_grasp, self._leg_begin_s[:, -1] + self._leg_s[-1], -np.inf),
+                np.where(self._has_grasp, self._leg_begin_s[:, -1] + self._leg_s[:, -1], -np.inf),
                 self.phase_start_s + cfg.grasp_s,
                 np.where(self._cube_still, release_end_s, release_end_s + cfg.settle_timeout_s),
             ],
@@ -362,8 +369,9 @@ class GraspAndCarry:
         above = pre + np.array([0.0, 0.0, cfg.above_m])
         self._leg_start[i] = (tips, above, pre)
         self._leg_end[i] = (above, pre, touch)
+        self._leg_s[i] = self._leg_durations_s(self._leg_start[i], self._leg_end[i])
         begin = time_s
-        for leg, duration in enumerate(cfg.approach_leg_s):
+        for leg, duration in enumerate(self._leg_s[i]):
             self._leg_begin_s[i, leg] = begin
             begin = begin + duration
         self._has_grasp[i] = True
@@ -374,6 +382,18 @@ class GraspAndCarry:
         self.unopposed_fingers[i] = unopposed(-outward)
         self._qp_problems[i] = self.qp.problem(self._tip_offsets[i], self._normals[i])
         self._grasp_offset_set[i] = False
+
+    def _leg_durations_s(self, start_m: np.ndarray, end_m: np.ndarray) -> np.ndarray:
+        """(3,) approach leg durations [s]: ``approach_leg_s``, each made at least
+        ``PEAK_SPEED_FACTOR · d / v`` with ``d`` the farthest fingertip's way on the leg
+        and ``v = approach_tip_speed_mps`` (a quintic of length d and duration T peaks at
+        1.875 d / T)."""
+        cfg = self.config
+        shortest_s = np.array(cfg.approach_leg_s)
+        if cfg.approach_tip_speed_mps <= 0.0:
+            return shortest_s
+        way_m = np.linalg.norm(end_m - start_m, axis=2).max(axis=1)  # (leg,)
+        return np.maximum(shortest_s, PEAK_SPEED_FACTOR * way_m / cfg.approach_tip_speed_mps)
 
     def _start_carry(self, i: int, time_s: float) -> None:
         self._enter(i, CARRY, time_s)
@@ -448,13 +468,14 @@ class GraspAndCarry:
     def _free_tip_reference(self, f, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Fingertip targets and their velocities of the episodes ``f`` not carrying."""
         begin = self._leg_begin_s[f]
-        done = time_s >= begin + self._leg_s
+        leg_s = self._leg_s[f]
+        done = time_s >= begin + leg_s
         leg = np.minimum(done[:, :-1].sum(axis=1), 2)  # the first leg not done, or the last
         rows = np.arange(len(begin))
         ref, vel, _ = quintic_path(
             self._leg_start[f][rows, leg],
             self._leg_end[f][rows, leg],
-            self._leg_s[leg],
+            leg_s[rows, leg],
             begin[rows, leg],
             time_s,
         )
