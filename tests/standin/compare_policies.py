@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -61,9 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"seed {seed}: base {row['base']['score']:9.1f}  new {row['new']['score']:9.1f}")
         (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")  # as it goes
     flaws = args.flaws or '""'
+    latency = os.environ.get("TRIFINGER_STANDIN_LATENCY_STEPS")
+    prefix = f"TRIFINGER_STANDIN_LATENCY_STEPS={latency} " if latency else ""
     difference = np.array([r["new"]["score"] - r["base"]["score"] for r in rows])
     lines = [
-        f"`python tests/standin/compare_policies.py --base {args.base} --new {args.new} "
+        f"`{prefix}python tests/standin/compare_policies.py --base {args.base} --new {args.new} "
         f"--seeds {args.seeds} --flaws {flaws}`",
         "",
         "| seed | base | new | new − base | drops base / new |",
