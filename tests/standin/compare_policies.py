@@ -9,6 +9,8 @@ given and flaw seed ``s``, once per policy, and scores it on the simulator's fla
 camera pose, as the official replay would. ``TRIFINGER_STANDIN_LATENCY_STEPS`` in the
 environment passes through to the stand-in. Writes ``compare.json`` (per-seed scores
 and drops) and ``compare.md`` (the paired difference new − base, mean ± standard error).
+``--pool DIR …`` runs nothing and writes the same for the episodes of earlier outputs
+together (each folder's ``compare.md`` says which policies and flaws it ran).
 """
 
 from __future__ import annotations
@@ -40,34 +42,36 @@ def seed_list(text: str) -> list[int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="default", help="policy name for ./run")
-    parser.add_argument("--new", required=True, help="policy name for ./run (sac:FILE.npz)")
-    parser.add_argument("--seeds", required=True, help="trajectory and flaw seeds: A-B or A,B,…")
+    parser.add_argument("--new", help="policy name for ./run (sac:FILE.npz)")
+    parser.add_argument("--seeds", help="trajectory and flaw seeds: A-B or A,B,…")
     parser.add_argument("--flaws", default="", help="comma-separated stand-in flaws")
     parser.add_argument("--out", default="standin_compare", help="output folder")
+    parser.add_argument(
+        "--pool", nargs="+", metavar="DIR", help="run nothing: pool earlier outputs' episodes"
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for seed in seed_list(args.seeds):
-        trajectory = sample_trajectory(seed)
-        row = {"seed": seed}
-        for side, policy in (("base", args.base), ("new", args.new)):
-            name = f"seed{seed}_{side}"
-            drops, interventions, positions = run_case(
-                name, args.flaws, trajectory.to_json(), seed, out, policy
-            )
-            row[side] = {"score": episode_score(trajectory, positions), "drops": drops,
-                         "interventions": interventions}  # fmt: skip
-        rows.append(row)
-        print(f"seed {seed}: base {row['base']['score']:9.1f}  new {row['new']['score']:9.1f}")
-        (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")  # as it goes
-    flaws = args.flaws or '""'
-    latency = os.environ.get("TRIFINGER_STANDIN_LATENCY_STEPS")
-    prefix = f"TRIFINGER_STANDIN_LATENCY_STEPS={latency} " if latency else ""
+    if args.pool:
+        rows = [row for folder in args.pool for row in _read_rows(Path(folder))]
+        if len({r["seed"] for r in rows}) != len(rows):
+            parser.error("--pool: the folders share trajectory seeds")
+        command = f"python tests/standin/compare_policies.py --pool {' '.join(args.pool)}"
+    else:
+        if args.new is None or args.seeds is None:
+            parser.error("--new and --seeds are needed unless --pool is given")
+        rows = _run(args, out)
+        latency = os.environ.get("TRIFINGER_STANDIN_LATENCY_STEPS")
+        prefix = f"TRIFINGER_STANDIN_LATENCY_STEPS={latency} " if latency else ""
+        flaws = args.flaws or '""'
+        command = (
+            f"{prefix}python tests/standin/compare_policies.py --base {args.base} "
+            f"--new {args.new} --seeds {args.seeds} --flaws {flaws}"
+        )
+    (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")
     difference = np.array([r["new"]["score"] - r["base"]["score"] for r in rows])
     lines = [
-        f"`{prefix}python tests/standin/compare_policies.py --base {args.base} --new {args.new} "
-        f"--seeds {args.seeds} --flaws {flaws}`",
+        f"`{command}`",
         "",
         "| seed | base | new | new − base | drops base / new |",
         "|---:|---:|---:|---:|---|",
@@ -85,6 +89,33 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(lines[-1:]))
     print(f"written: {out / 'compare.md'}, compare.json")
     return 0
+
+
+def _run(args: argparse.Namespace, out: Path) -> list[dict]:
+    """One ``./run`` episode per policy and seed; ``compare.json`` is rewritten as it goes."""
+    rows = []
+    for seed in seed_list(args.seeds):
+        trajectory = sample_trajectory(seed)
+        row = {"seed": seed}
+        for side, policy in (("base", args.base), ("new", args.new)):
+            name = f"seed{seed}_{side}"
+            drops, interventions, positions = run_case(
+                name, args.flaws, trajectory.to_json(), seed, out, policy
+            )
+            row[side] = {"score": episode_score(trajectory, positions), "drops": drops,
+                         "interventions": interventions}  # fmt: skip
+        rows.append(row)
+        print(f"seed {seed}: base {row['base']['score']:9.1f}  new {row['new']['score']:9.1f}")
+        (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")
+    return rows
+
+
+def _read_rows(folder: Path) -> list[dict]:
+    """The episodes of an earlier output folder (its ``compare.md`` names its command)."""
+    try:
+        return json.loads((folder / "compare.json").read_text())
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"--pool: cannot read {folder / 'compare.json'}: {err}") from None
 
 
 if __name__ == "__main__":
