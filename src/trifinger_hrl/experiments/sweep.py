@@ -99,15 +99,7 @@ def _evaluation(plan, policy, dynamics, trajectories, folder: Path) -> Evaluatio
         wall_s = report.wall_s
     else:
         wall_s = json.loads((folder / "report.json").read_text())["wall_s"]
-    return EvaluationRecord(
-        dynamics=dynamics,
-        policy=policy.split(":")[0],
-        trajectory_seeds=tuple(int(e["seed"]) for e in episodes),
-        scores=tuple(float(e["score"]) for e in episodes),
-        drops=tuple(int(e["drops"]) for e in episodes),
-        episode_wall_s=tuple(float(e["wall_s"]) for e in episodes),
-        wall_s=float(wall_s),
-    )
+    return EvaluationRecord.of_episodes(dynamics, policy.split(":")[0], episodes, wall_s)
 
 
 def _train(plan: SweepPlan, variant: str, seed: int | None, work: Path):

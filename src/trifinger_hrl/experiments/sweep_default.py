@@ -79,14 +79,8 @@ def incumbent_from_reports(reports: list[Path], plan: SweepPlan) -> Incumbent:
         try:
             report = json.loads(path.read_text())
             episodes = sorted(report["episodes"], key=lambda e: e["seed"])
-            record = EvaluationRecord(
-                dynamics=report["dynamics"],
-                policy=report["policy"],
-                trajectory_seeds=tuple(int(e["seed"]) for e in episodes),
-                scores=tuple(float(e["score"]) for e in episodes),
-                drops=tuple(int(e["drops"]) for e in episodes),
-                episode_wall_s=tuple(float(e["wall_s"]) for e in episodes),
-                wall_s=float(report["wall_s"]),
+            record = EvaluationRecord.of_episodes(
+                report["dynamics"], report["policy"], episodes, report["wall_s"]
             )
             steps = {int(e["steps"]) for e in episodes}
             backend = report["backend"]
@@ -126,10 +120,7 @@ def read_incumbent(out_dir: Path) -> Incumbent | None:
         data = json.loads(path.read_text())
         if data.pop("format") != INCUMBENT_FORMAT:
             raise ValueError(f"format is not {INCUMBENT_FORMAT}")
-        evaluations = tuple(
-            EvaluationRecord(**{k: tuple(v) if isinstance(v, list) else v for k, v in e.items()})
-            for e in data["evaluations"]
-        )
+        evaluations = tuple(EvaluationRecord.from_dict(e) for e in data["evaluations"])
         return Incumbent(data["policy"], evaluations)
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise SweepError(f"damaged {path}: {err}") from None

@@ -50,6 +50,27 @@ class EvaluationRecord:
     episode_wall_s: tuple[float, ...]  # each episode's loop [s] (batched: its share)
     wall_s: float  # the whole set [s]
 
+    @classmethod
+    def of_episodes(
+        cls, dynamics: str, policy: str, episodes: list[dict], wall_s: float
+    ) -> EvaluationRecord:
+        """The record of ``evaluate``'s episodes (its report's dicts), in their order."""
+        return cls(
+            dynamics=dynamics,
+            policy=policy,
+            trajectory_seeds=tuple(int(e["seed"]) for e in episodes),
+            scores=tuple(float(e["score"]) for e in episodes),
+            drops=tuple(int(e["drops"]) for e in episodes),
+            episode_wall_s=tuple(float(e["wall_s"]) for e in episodes),
+            wall_s=float(wall_s),
+        )
+
+    @classmethod
+    def from_dict(cls, data: dict) -> EvaluationRecord:
+        """The record as JSON read it back (its lists as tuples)."""
+        per_episode = ("trajectory_seeds", "scores", "drops", "episode_wall_s")
+        return cls(**{**data, **{k: tuple(data[k]) for k in per_episode}})
+
 
 @dataclass(frozen=True)
 class TrialRecord:
@@ -157,18 +178,7 @@ def read_record(folder: Path, plan: SweepPlan) -> TrialRecord:
         data = json.loads((folder / RECORD_FILE).read_text())
         if data.pop("format") != RECORD_FORMAT:
             raise ValueError(f"record format is not {RECORD_FORMAT}")
-        evaluations = tuple(
-            EvaluationRecord(
-                **{
-                    **e,
-                    **{
-                        k: tuple(e[k])
-                        for k in ("trajectory_seeds", "scores", "drops", "episode_wall_s")
-                    },
-                }
-            )
-            for e in data.pop("evaluations")
-        )
+        evaluations = tuple(EvaluationRecord.from_dict(e) for e in data.pop("evaluations"))
         record = TrialRecord(**data, evaluations=evaluations)
         _check_record(record, folder, plan)
     except (OSError, ValueError, KeyError, TypeError, StopIteration) as err:
