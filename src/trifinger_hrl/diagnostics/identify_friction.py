@@ -30,10 +30,11 @@ from scipy.spatial.transform import Rotation
 
 from trifinger_hrl import robot
 from trifinger_hrl.control.finger_chain import ClosedFormKinematics
+from trifinger_hrl.control.load_estimate import tip_forces_world_N
 from trifinger_hrl.diagnostics.identify_cube import (
     MIN_WINDOWS,
+    WINDOW_TICKS,
     still_carried_windows,
-    tip_forces_N,
 )
 
 #: a contact pressing less than this along its normal is left out [N]
@@ -66,8 +67,11 @@ class FrictionBound:
 def friction_lower_bound(logs: Sequence[dict[str, np.ndarray]]) -> FrictionBound:
     """The tip–cube friction bound from ``logs`` (``runtime.tick_log.load_tick_log``'s
     arrays), or "not identifiable" with the reason."""
-    ratios = [ratio for log in logs for ratio in _held_ratios(log)]
-    windows = sum(len(still_carried_windows(log)) for log in logs)
+    ratios, windows = [], 0
+    for log in logs:
+        log_windows = still_carried_windows(log)
+        windows += len(log_windows)
+        ratios += _held_ratios(log, log_windows)
     if windows < MIN_WINDOWS:
         reason = f"{windows} windows of still ticks while carried, fewer than {MIN_WINDOWS}"
         return FrictionBound(None, windows, len(ratios), not_identifiable=reason)
@@ -77,25 +81,34 @@ def friction_lower_bound(logs: Sequence[dict[str, np.ndarray]]) -> FrictionBound
     return FrictionBound(lower, windows, len(ratios), largest=float(max(ratios)))
 
 
-def _held_ratios(log: dict[str, np.ndarray]) -> list[float]:
-    """``‖F̄_t‖ / f̄_n`` of each pressing contact of each still window of one log."""
+def _held_ratios(log: dict[str, np.ndarray], windows: list[np.ndarray]) -> list[float]:
+    """``‖F̄_t‖ / f̄_n`` of each pressing contact of each of one log's still ``windows``
+    (``still_carried_windows``: ``WINDOW_TICKS`` rows each)."""
+    if not windows:
+        return []
+    chosen = np.concatenate(windows)
+    q = np.asarray(log["robot_position"], dtype=float)[chosen]
     kinematics = ClosedFormKinematics()
+    tips_m, jacobians = kinematics.tips_and_jacobians(q)  # one pass: tips, J and then g
+    torque_Nm = np.asarray(log["robot_torque"], dtype=float)[chosen]
+    forces_N = tip_forces_world_N(jacobians, torque_Nm, kinematics.gravity(q))
+    per_window = (len(windows), WINDOW_TICKS)
+    force_N = forces_N.reshape(*per_window, 3, 3).mean(axis=1)  # (window, finger, xyz)
+    tip_m = tips_m.reshape(*per_window, 3, 3).mean(axis=1)
+    cube_m = np.asarray(log["object_position"], dtype=float)[chosen].reshape(*per_window, 3)
+    cube_m = cube_m.mean(axis=1)
     ratios = []
-    for rows in still_carried_windows(log):
-        q = np.asarray(log["robot_position"], dtype=float)[rows]
-        force_N = tip_forces_N(q, np.asarray(log["robot_torque"], dtype=float)[rows]).mean(axis=0)
-        tip_m = kinematics.tip_positions(q).mean(axis=0)  # (3 fingers, 3)
-        cube_m = np.asarray(log["object_position"], dtype=float)[rows].mean(axis=0)
+    for w, rows in enumerate(windows):
         quat = np.asarray(log["object_orientation"], dtype=float)[rows[len(rows) // 2]]
         if not np.isfinite(quat).all() or np.linalg.norm(quat) == 0.0:
             continue
         cube_to_world = Rotation.from_quat(quat).as_matrix()
         for finger in range(robot.N_FINGERS):
-            normal = _inward_normal(cube_to_world, tip_m[finger] - cube_m)
-            pressing_N = float(force_N[finger] @ normal)
+            normal = _inward_normal(cube_to_world, tip_m[w, finger] - cube_m[w])
+            pressing_N = float(force_N[w, finger] @ normal)
             if pressing_N < MIN_NORMAL_N:
                 continue
-            tangential_N = force_N[finger] - pressing_N * normal
+            tangential_N = force_N[w, finger] - pressing_N * normal
             ratios.append(float(np.linalg.norm(tangential_N)) / pressing_N)
     return ratios
 
