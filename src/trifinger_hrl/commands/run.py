@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if not log_path.parent.is_dir():
         raise CliInputError(f"folder for the log does not exist: {log_path.parent}")
     simulated = args.backend != "real"
-    if not simulated and getattr(policy, "search", None) is not None:
+    if not simulated and hasattr(policy, "search_in_worker"):
         policy.search_in_worker()  # the robot does not wait: a slow search runs beside it
     if args.action_log and not simulated:
         raise CliInputError("--action-log is only for the simulators (the robot logs by itself)")

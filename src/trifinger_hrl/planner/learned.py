@@ -103,7 +103,6 @@ class ContactPlannerPolicy(Policy):
         self.n = n
         config = config or SkillConfig()
         self.skills = GraspAndCarry(self._choose_contacts, config, kinematics, n)
-        self.config = config
         self._regrasp = None  # re-grasps after a drop take the planner's contacts…
         self.search: DeferredSearch | None = None  # …or the answer of this search
         if config.regrasp_candidates:
@@ -216,6 +215,11 @@ class ContactPlannerPolicy(Policy):
             self.decisions_due |= changed
             self._earliest_switch = self._switch_steps[np.arange(self.n), goal_next + 1].min()
         return commands
+
+    @property
+    def config(self) -> SkillConfig:
+        """The skills' configuration (the re-grasp options with it)."""
+        return self.skills.config
 
     def search_in_worker(self) -> None:
         """Run the re-grasp search in a worker process, on the robot's own time (a

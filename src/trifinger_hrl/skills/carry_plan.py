@@ -110,7 +110,7 @@ class CarryPlans:
         self.segment[episodes] = segments
         self._current_start[episodes] = self.start_pos[episodes, segments]
         self._current_delta[episodes] = (
-            self.end_pos[episodes, segments] - self.start_pos[episodes, segments]
+            self.end_pos[episodes, segments] - self._current_start[episodes]
         )
         self._current_duration_s[episodes] = self.duration_s[episodes, segments]
         self._current_begin_s[episodes] = self.begin_s[episodes, segments]
