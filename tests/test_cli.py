@@ -143,6 +143,17 @@ def test_bench_prints_both_timings():
 
 
 @pytest.mark.slow
+def test_bench_api_times_act_beside_the_perturbed_platform():
+    proc = cli("bench", "api", "--ticks", "300", "--policy", "heuristic")
+    assert proc.returncode == 0, proc.stderr
+    assert "act + to_platform_action" in proc.stdout and "perturbed PyBullet" in proc.stdout
+    rows = {line[:24].strip(): line[24:].split() for line in proc.stdout.splitlines()[2:4]}
+    act_mean_us, step_mean_us = (float(rows[k][0]) for k in ("act + to_platform_action", "simulator step"))
+    ratio = float(proc.stdout.strip().splitlines()[-1].split()[-3].rstrip(","))
+    assert ratio == pytest.approx(act_mean_us / step_mean_us, abs=1e-3)
+
+
+@pytest.mark.slow
 def test_bench_backends_prints_both_simulators_and_the_batch_of_one():
     proc = cli("bench", "backends", "--ticks", "300", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr

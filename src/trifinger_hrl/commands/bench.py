@@ -1,4 +1,4 @@
-"""``trifinger-hrl bench tick|backends|batch|engine``: where the time goes."""
+"""``trifinger-hrl bench tick|api|backends|batch|engine``: where the time goes."""
 
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ def _timed(modes, name: str, help: str) -> argparse.ArgumentParser:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     modes = parser.add_subparsers(dest="mode", required=True, metavar="MODE")
     _timed(modes, "tick", "control time per tick beside the simulator step")
+    _timed(modes, "api", "policy.act through the public API beside PyBullet's step (perturbed)")
     _timed(modes, "backends", "steps/s of PyBullet and MuJoCo, controller in the loop, one run")
     batch = _timed(
         modes, "batch", "N MuJoCo episodes in lockstep: cost per env-step, mj_step alone"
@@ -47,6 +48,16 @@ def _tick(args: argparse.Namespace) -> int:
     _check_ticks(args)
     load_policy(args.policy)
     print(bench_policy(args.policy, sample_trajectory(args.seed), args.ticks).table())
+    return 0
+
+
+def _api(args: argparse.Namespace) -> int:
+    from trifinger_hrl.experiments.bench import bench_api
+    from trifinger_hrl.task import sample_trajectory
+
+    _check_ticks(args)
+    load_policy(args.policy)
+    print(bench_api(args.policy, sample_trajectory(args.seed), args.ticks, args.seed).table())
     return 0
 
 
@@ -82,7 +93,7 @@ def _engine(args: argparse.Namespace) -> int:
     return 0
 
 
-MODES = {"tick": _tick, "backends": _backends, "batch": _batch, "engine": _engine}
+MODES = {"tick": _tick, "api": _api, "backends": _backends, "batch": _batch, "engine": _engine}
 
 
 def run(args: argparse.Namespace) -> int:

@@ -55,6 +55,8 @@ class BenchResult:
     ticks: int
     policy_tick: TickTimes
     simulator_step: TickTimes
+    title: str = "bench"  # what was timed, the table's first words
+    control_label: str = "control tick"
 
     @property
     def mean_ratio(self) -> float:
@@ -66,11 +68,11 @@ class BenchResult:
 
     def table(self) -> str:
         rows = [
-            f"bench: policy '{self.policy}', {self.ticks} ticks",
+            f"{self.title}: policy '{self.policy}', {self.ticks} ticks",
             f"{'':22s}{'mean [us]':>10s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
         ]
         for name, times in (
-            ("control tick", self.policy_tick),
+            (self.control_label, self.policy_tick),
             ("simulator step", self.simulator_step),
         ):
             rows.append(
@@ -91,6 +93,47 @@ def bench_policy(
     return BenchResult(
         policy_name, ticks, TickTimes.of(loop.control_s), TickTimes.of(loop.platform_s)
     )
+
+
+API_DYNAMICS = "perturbed"  # ``bench api`` runs on this seed's draw of these dynamics
+
+
+def bench_api(
+    policy_name: str, trajectory: Trajectory, ticks: int, seed: int, progress: bool = True
+) -> BenchResult:
+    """The public API's loop, as a user writes it (``docs/commands.md``), on PyBullet with
+    trajectory ``seed``'s draw of the perturbed dynamics: per tick, the time of
+    ``policy.act`` and ``to_platform_action`` beside the platform's own calls
+    (``append_desired_action`` and the two observations). No safety layer and no loop
+    bookkeeping: this is what a team's own loop on the robot would pay for the policy."""
+    from trifinger_hrl.evaluation.dynamics import episode_dynamics
+    from trifinger_hrl.platform.command import to_platform_action
+
+    platform = make_platform("pybullet", episode_dynamics(API_DYNAMICS, seed))
+    policy = load_policy(policy_name)
+    policy.reset(trajectory)
+    control_s, platform_s = np.zeros(ticks), np.zeros(ticks)
+    clock = time.perf_counter
+    action = to_platform_action(platform, policy.act(0, *_observed(platform, 0)))
+    for k in tqdm(range(ticks), unit="tick", unit_scale=True, disable=not progress):
+        start = clock()
+        t = platform.append_desired_action(action)
+        robot_observation, camera_observation = _observed(platform, t)
+        mid = clock()
+        action = to_platform_action(platform, policy.act(t, robot_observation, camera_observation))
+        control_s[k], platform_s[k] = clock() - mid, mid - start
+    return BenchResult(
+        policy_name,
+        ticks,
+        TickTimes.of(control_s),
+        TickTimes.of(platform_s),
+        title=f"bench api ({API_DYNAMICS} PyBullet, seed {seed})",
+        control_label="act + to_platform_action",
+    )
+
+
+def _observed(platform, t: int):
+    return platform.get_robot_observation(t), platform.get_camera_observation(t)
 
 
 @dataclass(frozen=True)
