@@ -137,3 +137,45 @@ def test_the_policy_takes_the_search_only_once_its_latency_has_passed():
     policy.skills.drops[0] = 0
     first = policy._choose_contacts(0, CubeView(0, camera.position_m[0], 0.0, np.zeros(3)))
     np.testing.assert_array_equal(first.points_cube_m, planned.points_cube_m)
+
+
+def test_the_search_follows_the_cube_until_it_rests():
+    search = DeferredSearch(SimulatedLatency(strongest, latency_s=0.5), n=2)
+    search.follow(0, PLANNED, view(), 0.0)  # nothing pending: nothing starts
+    assert not search.pending.any() and search.restarted[0] == 0
+    search.start(0, PLANNED, view(), time_s=10.0)
+    search.follow(0, PLANNED, view(x_m=0.5 * MAX_MOVE_M), 10.1)  # near: the same search
+    assert search.restarted[0] == 0
+    search.follow(0, PLANNED, view(x_m=1.5 * MAX_MOVE_M), 10.2)  # it rolled: search again
+    assert search.restarted[0] == 1 and search.pending.tolist() == [True, False]
+    assert search.take(0, view(x_m=1.5 * MAX_MOVE_M), 10.6) is None  # 0.5 s from 10.2 s
+    assert not search.pending[0] and search.late[0] == 1
+    search.start(0, PLANNED, view(), time_s=10.0)
+    search.follow(0, PLANNED, view(yaw_rad=0.3), 10.1)
+    assert search.take(0, view(yaw_rad=0.3), 10.6) is STRONGEST  # for the pose it rests at
+    assert search.moved[0] == 0 and search.taken[0] == 1
+
+
+def test_the_policy_follows_only_confident_finite_frames():
+    from trifinger_hrl.planner.learned import ContactPlannerPolicy
+    from trifinger_hrl.platform.arrays import CameraFrames
+    from trifinger_hrl.skills.grasp_and_carry import SkillConfig
+    from trifinger_hrl.task import sample_trajectory
+
+    policy = ContactPlannerPolicy(None, SkillConfig(regrasp_candidates=4))
+    policy.reset(sample_trajectory(0))
+    quat = np.array([[0.0, 0.0, 0.0, 1.0]])
+
+    def frame(x_m, confidence=1.0):
+        return CameraFrames(
+            np.array([[x_m, 0.0, 0.0325]]), quat, np.zeros(1), np.full(1, confidence)
+        )
+
+    policy._search_due[0] = True
+    policy._start_searches(1_000, frame(0.0))
+    policy._follow_searches(1_001, frame(0.1, confidence=0.2))  # unsure: not followed
+    policy._follow_searches(1_002, frame(np.nan))  # lost: not followed
+    assert policy.search.restarted[0] == 0
+    policy._follow_searches(1_003, frame(0.05))
+    assert policy.search.restarted[0] == 1
+    np.testing.assert_allclose(policy.search._pending[0].view.position_world_m[0], 0.05)

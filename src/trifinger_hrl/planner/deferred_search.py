@@ -6,7 +6,9 @@ tick. ``DeferredSearch`` starts it as soon as the re-grasp's planned contacts ar
 while the fingers release the cube and it settles, and the re-grasp takes its answer
 only if the answer is there when the approach begins; otherwise the planner's contacts.
 An answer is also dropped if the cube has moved or turned since the search began
-(``MAX_MOVE_M``, ``MAX_TURN_RAD``): it was chosen for another pose.
+(``MAX_MOVE_M``, ``MAX_TURN_RAD``): it was chosen for another pose. So the search
+follows the cube while it falls and rolls: ``follow`` restarts it for the pose a
+confident camera frame shows, whenever that pose is that far from the one searched.
 
 When an answer counts as there depends on the clock:
 
@@ -64,6 +66,9 @@ class SimulatedLatency:
     def answer(self, pending: _Pending, time_s: float) -> Contacts | None:
         return pending.answer if time_s >= pending.ready_s else None
 
+    def drop(self, pending: _Pending) -> None:
+        pass
+
     def close(self) -> None:
         pass
 
@@ -82,6 +87,10 @@ class WorkerProcess:
         if not future.done() or future.cancelled() or future.exception() is not None:
             return None
         return future.result()
+
+    def drop(self, pending: _Pending) -> None:
+        """A search no longer wanted: cancelled if the worker has not begun it."""
+        pending.future.cancel()
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -110,16 +119,33 @@ class DeferredSearch:
         self.taken = np.zeros(n, dtype=int)  # answers taken (in time, for the same pose)
         self.late = np.zeros(n, dtype=int)  # searches with no answer when it was wanted
         self.moved = np.zeros(n, dtype=int)  # answers dropped: the cube moved or turned
+        self.restarted = np.zeros(n, dtype=int)  # searches begun again for a new pose
+        self.pending = np.zeros(n, dtype=bool)  # (N,) a search waits to be taken
 
     def start(self, episode: int, planned: Contacts, view: CubeView, time_s: float) -> None:
         """Begin the search for ``episode``'s next grasp; a search still pending is dropped."""
-        self._pending[episode] = self.clock.start(planned, view, time_s)
+        self._replace(episode, self.clock.start(planned, view, time_s))
         self.started[episode] += 1
+
+    def follow(self, episode: int, planned: Contacts, view: CubeView, time_s: float) -> None:
+        """Begin ``episode``'s pending search again for ``view`` (a confident frame's pose)
+        if the cube has moved or turned off the pose searched; else nothing."""
+        pending = self._pending[episode]
+        if pending is not None and not _same_pose(pending.view, view):
+            self._replace(episode, self.clock.start(planned, view, time_s))
+            self.restarted[episode] += 1
+
+    def _replace(self, episode: int, pending: _Pending) -> None:
+        if self._pending[episode] is not None:
+            self.clock.drop(self._pending[episode])
+        self._pending[episode] = pending
+        self.pending[episode] = True
 
     def take(self, episode: int, view: CubeView, time_s: float) -> Contacts | None:
         """The answer for ``episode`` if it is there at ``time_s`` and was searched for a
         pose near ``view``'s; None otherwise. Either way the search is spent."""
         pending, self._pending[episode] = self._pending[episode], None
+        self.pending[episode] = False
         if pending is None:
             return None
         answer = self.clock.answer(pending, time_s)

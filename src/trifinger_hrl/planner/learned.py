@@ -201,8 +201,11 @@ class ContactPlannerPolicy(Policy):
                     t, camera.position_m[i], camera.orientation_xyzw[i], i
                 )
                 self.set_action(self.planner(observation), i)
-        if self.search is not None and any_true(self._search_due):
-            self._start_searches(t, camera)
+        if self.search is not None:
+            if any_true(self._search_due):
+                self._start_searches(t, camera)
+            elif any_true(self.search.pending):
+                self._follow_searches(t, camera)
         commands = self.skills.step_batch(t, robots, camera)
         if t + 1 >= self._earliest_switch or self.skills.total_drops != self._total_drops_seen:
             drops = self.skills.drops
@@ -236,14 +239,29 @@ class ContactPlannerPolicy(Policy):
         """Start the re-grasp search of each episode that dropped the cube, for its
         planned contacts at the cube's pose now."""
         for i in np.flatnonzero(self._search_due):
-            view = CubeView(
-                t,
-                camera.position_m[i].copy(),
-                reduced_yaw(camera.orientation_xyzw[i]),
-                self.trajectories[i].active_goal(t),
-            )
+            view = self._view(i, t, camera)
             self.search.start(i, self._planned(i, view), view, t * robot.CONTROL_DT_S)
         self._search_due[:] = False
+
+    def _follow_searches(self, t: int, camera: CameraFrames) -> None:
+        """Search again where the cube went, for each pending search whose episode sees
+        it on a confident frame (a lost or unsure frame leaves the search as it is)."""
+        confident = camera.confidence >= self.skills.estimator.config.min_confidence
+        for i in np.flatnonzero(self.search.pending & confident):
+            if (
+                np.isfinite(camera.position_m[i]).all()
+                and np.isfinite(camera.orientation_xyzw[i]).all()
+            ):
+                view = self._view(i, t, camera)
+                self.search.follow(i, self._planned(i, view), view, t * robot.CONTROL_DT_S)
+
+    def _view(self, episode: int, t: int, camera: CameraFrames) -> CubeView:
+        return CubeView(
+            t,
+            camera.position_m[episode].copy(),
+            reduced_yaw(camera.orientation_xyzw[episode]),
+            self.trajectories[episode].active_goal(t),
+        )
 
     def _planned(self, episode: int, view: CubeView) -> Contacts:
         return contacts_from_action(LEARNED_ACTION_SCALE * self.actions[episode], view.yaw_rad)
