@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import sys
 
 import pytest
@@ -147,8 +148,9 @@ def test_bench_api_times_act_beside_the_perturbed_platform():
     proc = cli("bench", "api", "--ticks", "300", "--policy", "heuristic")
     assert proc.returncode == 0, proc.stderr
     assert "act + to_platform_action" in proc.stdout and "perturbed PyBullet" in proc.stdout
-    rows = {line[:24].strip(): line[24:].split() for line in proc.stdout.splitlines()[2:4]}
-    act_mean_us, step_mean_us = (float(rows[k][0]) for k in ("act + to_platform_action", "simulator step"))
+    rows = dict(re.split(r"\s{2,}", line, maxsplit=1) for line in proc.stdout.splitlines()[2:4])
+    act_mean_us = float(rows["act + to_platform_action"].split()[0])
+    step_mean_us = float(rows["simulator step"].split()[0])
     ratio = float(proc.stdout.strip().splitlines()[-1].split()[-3].rstrip(","))
     assert ratio == pytest.approx(act_mean_us / step_mean_us, abs=1e-3)
 

@@ -69,14 +69,14 @@ class BenchResult:
     def table(self) -> str:
         rows = [
             f"{self.title}: policy '{self.policy}', {self.ticks} ticks",
-            f"{'':22s}{'mean [us]':>10s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
+            f"{'':26s}{'mean [us]':>10s}{'median [us]':>12s}{'p99 [us]':>10s}{'max [us]':>10s}",
         ]
         for name, times in (
             (self.control_label, self.policy_tick),
             ("simulator step", self.simulator_step),
         ):
             rows.append(
-                f"{name:22s}{times.mean_us:10.1f}{times.median_us:12.1f}{times.p99_us:10.1f}"
+                f"{name:26s}{times.mean_us:10.1f}{times.median_us:12.1f}{times.p99_us:10.1f}"
                 f"{times.max_us:10.0f}"
             )
         rows.append(
