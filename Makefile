@@ -31,6 +31,7 @@ eval: venv
 
 bench: venv
 	$(BIN)/trifinger-hrl bench tick
+	$(BIN)/trifinger-hrl bench api
 	$(BIN)/trifinger-hrl bench backends
 
 # MuJoCo against PyBullet on the same commands (table and plot in calibration/).
