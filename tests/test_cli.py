@@ -141,6 +141,18 @@ def test_bench_prints_both_timings():
     ratio = float(proc.stdout.strip().splitlines()[-1].split()[-1])
     assert ratio > 0
     assert_bad_input(cli("bench", "tick", "--ticks", "5"), "--ticks")
+    assert_bad_input(cli("bench", "tick", "--worker-search"), "--worker-search")
+
+
+@pytest.mark.slow
+def test_bench_tick_counts_the_searches_of_a_worker():
+    proc = cli(
+        "bench", "tick", "--ticks", "300", "--dynamics", "perturbed",
+        "--set", "regrasp_candidates=8", "--worker-search",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "drops: 0; control ticks over 1 ms:" in proc.stdout
+    assert "re-grasp searches (worker process): started 0" in proc.stdout
 
 
 @pytest.mark.slow

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from trifinger_hrl.commands.common import CliInputError, add_parallel, add_policy, add_seed
+from trifinger_hrl.commands.common import (
+    CliInputError,
+    add_dynamics,
+    add_parallel,
+    add_policy,
+    add_seed,
+)
 from trifinger_hrl.planner.policies import load_policy
 
 MIN_TICKS = 100
@@ -24,7 +30,20 @@ def _timed(modes, name: str, help: str) -> argparse.ArgumentParser:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     modes = parser.add_subparsers(dest="mode", required=True, metavar="MODE")
-    _timed(modes, "tick", "control time per tick beside the simulator step")
+    tick = _timed(modes, "tick", "control time per tick beside the simulator step")
+    tick.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a configuration leaf, repeatable (regrasp_candidates=64)",
+    )
+    add_dynamics(tick, "PyBullet's dynamics: nominal, perturbed (the seed's draw)")
+    tick.add_argument(
+        "--worker-search",
+        action="store_true",
+        help="the re-grasp search in a worker process, as ./run does on the robot",
+    )
     _timed(modes, "api", "policy.act through the public API beside PyBullet's step (perturbed)")
     _timed(modes, "backends", "steps/s of PyBullet and MuJoCo, controller in the loop, one run")
     batch = _timed(
@@ -42,12 +61,24 @@ def _check_ticks(args: argparse.Namespace, least: int = MIN_TICKS) -> None:
 
 
 def _tick(args: argparse.Namespace) -> int:
+    from trifinger_hrl.evaluation.dynamics import check_dynamics, episode_dynamics
     from trifinger_hrl.experiments.bench import bench_policy
     from trifinger_hrl.task import sample_trajectory
 
     _check_ticks(args)
-    load_policy(args.policy)
-    print(bench_policy(args.policy, sample_trajectory(args.seed), args.ticks).table())
+    policy = load_policy(args.policy, args.set)
+    if args.worker_search and getattr(policy, "search", None) is None:
+        raise CliInputError("--worker-search needs --set regrasp_candidates=K (K > 0)")
+    dynamics = episode_dynamics(check_dynamics(args.dynamics), args.seed)
+    result = bench_policy(
+        args.policy,
+        sample_trajectory(args.seed),
+        args.ticks,
+        settings=tuple(args.set),
+        dynamics=dynamics,
+        worker_search=args.worker_search,
+    )
+    print(result.table())
     return 0
 
 

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from trifinger_hrl.planner.policies import HoldPolicy, load_policy
 from trifinger_hrl.platform.factory import SIMULATORS, make_platform
+from trifinger_hrl.platform.randomized import DynamicsSample
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop, Tick, TickTimer, run_batch
 from trifinger_hrl.runtime.episode import episode_loop
@@ -57,6 +58,7 @@ class BenchResult:
     simulator_step: TickTimes
     title: str = "bench"  # what was timed, the table's first words
     control_label: str = "control tick"
+    notes: tuple[str, ...] = ()  # lines after the table (the episode's drops, searches)
 
     @property
     def mean_ratio(self) -> float:
@@ -82,16 +84,55 @@ class BenchResult:
         rows.append(
             f"ratio control/simulator: mean {self.mean_ratio:.3f}, median {self.median_ratio:.3f}"
         )
-        return "\n".join(rows)
+        return "\n".join([*rows, *self.notes])
+
+
+SLOW_TICK_S = 1e-3  # ``bench_policy`` counts the control ticks longer than this
 
 
 def bench_policy(
-    policy_name: str, trajectory: Trajectory, ticks: int, progress: bool = True
+    policy_name: str,
+    trajectory: Trajectory,
+    ticks: int,
+    progress: bool = True,
+    *,
+    settings: tuple[str, ...] = (),
+    dynamics: DynamicsSample | None = None,
+    worker_search: bool = False,
 ) -> BenchResult:
-    loop = _episode_loop("pybullet", policy_name, trajectory, ticks)
-    _advance_in_turns([loop], ticks, progress)
+    """The loop's control tick beside PyBullet's step, on ``dynamics`` (None: nominal).
+
+    ``worker_search`` runs the policy's re-grasp search in a worker process, as ``./run``
+    does on the robot (it needs ``regrasp_candidates`` in ``settings``); the notes then
+    count the searches, and every tick longer than ``SLOW_TICK_S`` is counted, so that
+    a tick that waited for a search would show."""
+    loop = _episode_loop("pybullet", policy_name, trajectory, ticks, settings, dynamics)
+    policy = loop.loop.policy
+    if worker_search:
+        if getattr(policy, "search", None) is None:
+            raise ValueError("a worker search needs a policy with regrasp_candidates set")
+        policy.search_in_worker()
+    try:
+        _advance_in_turns([loop], ticks, progress)
+    finally:
+        if worker_search:
+            policy.search.close()
+    slow = int((loop.control_s > SLOW_TICK_S).sum())
+    notes = [f"drops: {policy.drops}; control ticks over {SLOW_TICK_S * 1e3:g} ms: {slow}"]
+    search = getattr(policy, "search", None)
+    if search is not None:
+        notes.append(
+            f"re-grasp searches ({'worker process' if worker_search else 'simulated latency'}):"
+            f" started {search.started.sum()}, restarted {search.restarted.sum()}, taken "
+            f"{search.taken.sum()}, late {search.late.sum()}, for another pose "
+            f"{search.moved.sum()}"
+        )
     return BenchResult(
-        policy_name, ticks, TickTimes.of(loop.control_s), TickTimes.of(loop.platform_s)
+        policy_name,
+        ticks,
+        TickTimes.of(loop.control_s),
+        TickTimes.of(loop.platform_s),
+        notes=tuple(notes),
     )
 
 
@@ -180,15 +221,20 @@ class _TimedLoop:
 
 
 def _episode_loop(
-    kind: str, policy_name: str | None, trajectory: Trajectory, ticks: int
+    kind: str,
+    policy_name: str | None,
+    trajectory: Trajectory,
+    ticks: int,
+    settings: tuple[str, ...] = (),
+    dynamics: DynamicsSample | None = None,
 ) -> _TimedLoop:
     """One official-interface platform's loop; without a policy the platform holds still."""
-    policy = HoldPolicy() if policy_name is None else load_policy(policy_name)
+    policy = HoldPolicy() if policy_name is None else load_policy(policy_name, settings)
     timer = TickTimer(ticks)
     loop = episode_loop(
         policy,
         trajectory,
-        make_platform(kind),
+        make_platform(kind, dynamics),
         ticks + 1,  # the last step of an episode sends no command: time one more
         safety_config=SIMULATION_SAFETY,
         timer=timer,
