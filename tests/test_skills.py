@@ -214,12 +214,15 @@ def _approach_again_after_release_s(noise_m: float) -> float:
 
 
 def test_the_state_machine_through_a_drop_without_a_simulator():
-    """Scripted observations: approach → grasp → carry → (the cube falls) release → approach.
+    """Scripted observations: approach → grasp → carry → (the cube falls) release →
+    approach → grasp → carry.
 
     The fingers stay at the default joints; the camera reports the cube where the grasp
     holds it until t = 4 s, then 4 cm lower (dropped), with the camera's 90-step delay.
+    The legs are fixed (no speed bound), so that the phases start at known times.
     """
-    skills = trifinger_hrl.load_policy("heuristic").skills
+    skills = trifinger_hrl.load_policy("heuristic", ["approach_tip_speed_mps=0"]).skills
+    config = skills.config
     skills.reset(TRAJECTORY)
     cube = robot.INITIAL_CUBE_POS_WORLD.copy()
     for t in range(6000):
@@ -227,24 +230,27 @@ def test_the_state_machine_through_a_drop_without_a_simulator():
         frame = cube if captured_s < 4.0 else cube - np.array([0.0, 0.0, 0.04])
         skills.step(t, _RobotObservation(), _CameraObservation(frame, captured_s))
     phases = [(round(time_s, 3), phase) for time_s, phase in skills.phase_changes[0]]
-    approach_s = sum(SkillConfig().approach_leg_s)
+    approach_s = sum(config.approach_leg_s)
     assert [phase for _, phase in phases] == [
         Phase.APPROACH,
         Phase.GRASP,
         Phase.CARRY,
         Phase.RELEASE,
         Phase.APPROACH,
+        Phase.GRASP,
+        Phase.CARRY,
     ]
     assert phases[1][0] == pytest.approx(approach_s, abs=0.002)
-    assert phases[2][0] == pytest.approx(approach_s + SkillConfig().grasp_s, abs=0.002)
+    assert phases[2][0] == pytest.approx(approach_s + config.grasp_s, abs=0.002)
     # the 4 s frame arrives 90 steps late; the offset filter (α = 0.5) takes half of its
     # 4 cm, less than lost_contact_m, so the drop is seen on the next frame
     first_s = 4.0 + robot.CAMERA_DELAY_STEPS / 1000
     assert phases[3][0] == pytest.approx(first_s + 0.1, abs=0.002)
     assert skills.drops[0] == 1
     # the fallen cube is still in the next frames: approach once the back-off is over
-    config = SkillConfig()
     assert phases[4][0] - phases[3][0] == pytest.approx(config.release_s, abs=0.11)
+    # and grasp it again where it lies, after the same legs
+    assert phases[5][0] - phases[4][0] == pytest.approx(approach_s, abs=0.002)
 
 
 def test_a_released_cube_is_approached_again_even_with_noisy_frames():
@@ -291,19 +297,16 @@ def test_a_heavy_cube_is_held_on_its_first_lift(settings, drops):
     "settings, drops",
     [
         ((), 0),  # the 14 cm lift to the first goal keeps to 0.5 m/s² and lasts 1.28 s
-        # without the acceleration bound it lasts 1.06 s, and the cube is lost at 5.9 s
-        (("timing.peak_accel_mps2=1e9",), 1),
+        # without the acceleration bound it lasts 1.06 s, and the cube is lost twice
+        (("timing.peak_accel_mps2=1e9",), 2),
     ],
 )
 def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     """Regression: trajectory seed 6 with its perturbed dynamics (cube ×1.09, friction ×0.77,
     σ = 2 mm), MuJoCo, the first 7 s; its first goal is at the arena's edge.
 
-    It was found with the fingertips as meshes, which this test keeps: with capsule
-    fingertips (the default since) no perturbed trajectory of seeds 0–39 drops its cube
-    in the first 7 s with the bound and holds it without, or the other way round."""
-    import dataclasses
-
+    It was found with the fingertips as meshes and the slow start; with the fast start
+    (the default since) it shows with the default capsule fingertips too."""
     from trifinger_hrl.evaluation.dynamics import episode_dynamics
     from trifinger_hrl.platform.mujoco_model import physics_of
     from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
@@ -311,9 +314,10 @@ def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     from trifinger_hrl.task import sample_trajectory
 
     dynamics = episode_dynamics("perturbed", 6)
-    mesh_tips = dataclasses.replace(physics_of(dynamics), tip_shape="mesh")
     simulator = MujocoTriFingerPlatform(
-        camera_delay_steps=dynamics.camera_delay_steps, physics=mesh_tips, keep_action_log=False
+        camera_delay_steps=dynamics.camera_delay_steps,
+        physics=physics_of(dynamics),
+        keep_action_log=False,
     )
     platform = RandomizedPlatform(simulator, dynamics)
     trajectory = sample_trajectory(6)
@@ -322,19 +326,20 @@ def test_a_perturbed_cube_is_held_on_a_short_lift(settings, drops):
     assert result.drops == drops
 
 
-#: the fast start with its legs bounded by a fingertip speed (opt-in)
-FAST_START = ("approach_leg_s=0.25,0.15,0.1", "grasp_s=0.1", "approach_tip_speed_mps=0.6")
+#: the start before the fast one (approach legs 0.7, 0.4, 0.3 s, grasp 0.3 s)
+SLOW_START = ("approach_leg_s=0.7,0.4,0.3", "grasp_s=0.3", "approach_tip_speed_mps=0")
 
 
 @pytest.mark.parametrize(
-    ("angle_deg", "settings"), [(30, ()), (270, ()), (270, FAST_START), (180, FAST_START)]
+    ("angle_deg", "settings"), [(30, SLOW_START), (270, SLOW_START), (270, ()), (180, ())]
 )
 def test_a_cube_resting_against_the_arena_wall_is_grasped_and_carried(angle_deg, settings):
     """The cube placed 15 cm out, where the wall pushes it 3.5 mm inwards and it rests
     against it (a corner at 19.1 cm), the goal in the centre: the approach (the same path
     as after a drop) reaches its faces, and the cube is carried to the goal (MuJoCo).
-    The fast start's fixed legs lose the first grasp at 270° and 180°; bounded by the
-    fingertip speed, its long first leg takes longer and the grasp holds."""
+    The fast start's legs without the speed bound (``approach_tip_speed_mps=0``) lose the first
+    grasp at 270° and 180°; bounded by the fingertip speed (the default), its long first
+    leg takes longer and the grasp holds."""
     from trifinger_hrl.official import move_cube
     from trifinger_hrl.platform.mujoco_sim import MujocoTriFingerPlatform
 
@@ -364,8 +369,9 @@ def test_a_tip_speed_bound_lengthens_only_the_legs_that_would_exceed_it():
     end[2, 2, 2] = 0.04  # leg 3: 4 cm, 0.125 s, over its 0.1 s
     legs_s = skills._leg_durations_s(start, end)
     np.testing.assert_allclose(legs_s, [1.875 * 0.2 / 0.6, 0.15, 1.875 * 0.04 / 0.6])
-    off = GraspAndCarry(lambda i, view: None, SkillConfig(), ClosedFormKinematics())
-    np.testing.assert_array_equal(off._leg_durations_s(start, end), SkillConfig().approach_leg_s)
+    off_config = SkillConfig(approach_tip_speed_mps=0.0)
+    off = GraspAndCarry(lambda i, view: None, off_config, ClosedFormKinematics())
+    np.testing.assert_array_equal(off._leg_durations_s(start, end), off_config.approach_leg_s)
     with pytest.raises(ValueError, match="approach_tip_speed_mps"):
         SkillConfig(approach_tip_speed_mps=-0.1)
 

@@ -103,11 +103,11 @@ class SkillConfig:
     squeeze_depth_m: float = 0.004  # contact target this far inside the face
     unopposed_squeeze_depth_m: float = 0.001  # … for a finger nothing presses against
     lone_on_hinge: bool = False  # that finger presses through the pair's hinge (``hinge``)
-    approach_leg_s: tuple[float, float, float] = (0.7, 0.4, 0.3)
+    approach_leg_s: tuple[float, float, float] = (0.25, 0.15, 0.1)  # the shortest legs [s]
     # > 0: each approach leg lasts at least long enough that no fingertip's quintic
-    # peaks above this speed (approach_leg_s are then the shortest legs) [m/s]
-    approach_tip_speed_mps: float = 0.0
-    grasp_s: float = 0.3
+    # peaks above this speed; 0: the legs last approach_leg_s exactly [m/s]
+    approach_tip_speed_mps: float = 0.6
+    grasp_s: float = 0.1
     release_s: float = 0.5
     release_out_m: float = 0.04  # release: fingertips back off this far sideways…
     release_up_m: float = 0.05  # …and this far up
