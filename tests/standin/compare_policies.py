@@ -11,6 +11,10 @@ environment passes through to the stand-in. Writes ``compare.json`` (per-seed sc
 and drops) and ``compare.md`` (the paired difference new − base, mean ± standard error).
 ``--pool DIR …`` runs nothing and writes the same for the episodes of earlier outputs
 together (each folder's ``compare.md`` says which policies and flaws it ran).
+``--base-from DIR`` runs only the new policy and pairs it with the base episodes of an
+earlier output (the same seeds and flaws; its ``compare.md`` names them): for a policy
+whose earlier form can no longer be named, such as ``default`` before a change of its
+defaults.
 """
 
 from __future__ import annotations
@@ -47,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--flaws", default="", help="comma-separated stand-in flaws")
     parser.add_argument("--out", default="standin_compare", help="output folder")
     parser.add_argument(
+        "--base-from", metavar="DIR", help="run only --new: the base episodes of DIR"
+    )
+    parser.add_argument(
         "--pool", nargs="+", metavar="DIR", help="run nothing: pool earlier outputs' episodes"
     )
     args = parser.parse_args(argv)
@@ -64,8 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         latency = os.environ.get("TRIFINGER_STANDIN_LATENCY_STEPS")
         prefix = f"TRIFINGER_STANDIN_LATENCY_STEPS={latency} " if latency else ""
         flaws = args.flaws or '""'
+        base = f"--base-from {args.base_from}" if args.base_from else f"--base {args.base}"
         command = (
-            f"{prefix}python tests/standin/compare_policies.py --base {args.base} "
+            f"{prefix}python tests/standin/compare_policies.py {base} "
             f"--new {args.new} --seeds {args.seeds} --flaws {flaws}"
         )
     (out / "compare.json").write_text(json.dumps(rows, indent=1) + "\n")
@@ -93,11 +101,19 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace, out: Path) -> list[dict]:
     """One ``./run`` episode per policy and seed; ``compare.json`` is rewritten as it goes."""
+    seeds = seed_list(args.seeds)
+    earlier = {}
+    if args.base_from:
+        earlier = {r["seed"]: r["base"] for r in _read_rows(Path(args.base_from))}
+        missing = [seed for seed in seeds if seed not in earlier]
+        if missing:
+            raise SystemExit(f"--base-from: {args.base_from} has no base episode for {missing}")
+    sides = (("new", args.new),) if args.base_from else (("base", args.base), ("new", args.new))
     rows = []
-    for seed in seed_list(args.seeds):
+    for seed in seeds:
         trajectory = sample_trajectory(seed)
-        row = {"seed": seed}
-        for side, policy in (("base", args.base), ("new", args.new)):
+        row = {"seed": seed, **({"base": earlier[seed]} if args.base_from else {})}
+        for side, policy in sides:
             name = f"seed{seed}_{side}"
             drops, interventions, positions = run_case(
                 name, args.flaws, trajectory.to_json(), seed, out, policy
