@@ -166,16 +166,17 @@ def test_the_policy_follows_only_confident_finite_frames():
     policy.reset(sample_trajectory(0))
     quat = np.array([[0.0, 0.0, 0.0, 1.0]])
 
-    def frame(x_m, confidence=1.0):
+    def frame(x_m, captured_s, confidence=1.0):
         return CameraFrames(
-            np.array([[x_m, 0.0, 0.0325]]), quat, np.zeros(1), np.full(1, confidence)
+            np.array([[x_m, 0.0, 0.0325]]), quat, np.full(1, captured_s), np.full(1, confidence)
         )
 
     policy._search_due[0] = True
-    policy._start_searches(1_000, frame(0.0))
-    policy._follow_searches(1_001, frame(0.1, confidence=0.2))  # unsure: not followed
-    policy._follow_searches(1_002, frame(np.nan))  # lost: not followed
+    policy._start_searches(1_000, frame(0.0, 0.9))
+    policy._follow_searches(1_001, frame(0.1, 1.0, confidence=0.2))  # unsure: not followed
+    policy._follow_searches(1_101, frame(np.nan, 1.1))  # lost: not followed
     assert policy.search.restarted[0] == 0
-    policy._follow_searches(1_003, frame(0.05))
+    policy._follow_searches(1_201, frame(0.05, 1.2))
+    policy._follow_searches(1_202, frame(0.05, 1.2))  # the same frame: nothing new
     assert policy.search.restarted[0] == 1
     np.testing.assert_allclose(policy.search._pending[0].view.position_world_m[0], 0.05)

@@ -136,6 +136,7 @@ class ContactPlannerPolicy(Policy):
             self._switch_steps[i, : len(trajectory)] = trajectory.start_steps
         self._earliest_switch = 0  # the next step at which some episode's goal changes
         self._search_due = np.zeros(self.n, dtype=bool)  # a drop: search on the next tick
+        self._followed_frame_s = np.full(self.n, np.nan)  # the last frame a search followed
 
     @property
     def decision_due(self) -> bool:
@@ -245,9 +246,13 @@ class ContactPlannerPolicy(Policy):
 
     def _follow_searches(self, t: int, camera: CameraFrames) -> None:
         """Search again where the cube went, for each pending search whose episode sees
-        it on a confident frame (a lost or unsure frame leaves the search as it is)."""
+        it on a new confident frame (a lost or unsure frame leaves the search as it is;
+        a frame already followed would give the same pose again)."""
+        pending = self.search.pending
+        new_frame = camera.timestamp_s != self._followed_frame_s
+        self._followed_frame_s[pending] = camera.timestamp_s[pending]
         confident = camera.confidence >= self.skills.estimator.config.min_confidence
-        for i in np.flatnonzero(self.search.pending & confident):
+        for i in np.flatnonzero(pending & new_frame & confident):
             if (
                 np.isfinite(camera.position_m[i]).all()
                 and np.isfinite(camera.orientation_xyzw[i]).all()
