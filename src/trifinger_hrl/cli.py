@@ -31,6 +31,7 @@ COMMANDS = (
     ("drops", "drops", "when the cube was lost: re-lifts, moves, carries"),
     ("grasp-trace", "grasp_trace", "MuJoCo episodes sampled: the cube's turn, moves, touches"),
     ("startup", "startup", "the first seconds of MuJoCo episodes: approach, touch, lift, cost"),
+    ("plan-cost", "plan_cost", "what the carry plan alone costs, with perfect tracking"),
     ("compare", "compare", "two runs paired by trajectory seed: the difference"),
     ("ablation", "ablation", "TP / TP+CP / TP+CP+DR, nominal and perturbed"),
     ("sweep", "sweep", "variants × training seeds on MuJoCo, with bootstrap intervals (Ray)"),
