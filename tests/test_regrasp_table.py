@@ -95,20 +95,6 @@ def test_the_policy_looks_up_its_contacts_only_after_a_drop(trajectory):
         load_policy("heuristic", ("regrasp_table=true", "regrasp_candidates=8"))
 
 
-def test_with_regrasp_table_first_the_first_grasp_looks_up_its_contacts_too(trajectory):
-    policy = load_policy("heuristic", ("regrasp_table=true", "regrasp_table_first=true"))
-    policy.reset(trajectory)
-    view = _view(-0.089, 0.079, 0.2)
-    assert policy.skills.drops[0] == 0
-    table = shipped_table()
-    best = table.best_candidate(view.position_world_m, view.yaw_rad)
-    expected = contacts_from_action(table.candidate_actions[best], view.yaw_rad)
-    first = policy._choose_contacts(0, view)
-    assert np.array_equal(first.points_cube_m, expected.points_cube_m)
-    with pytest.raises(SettingError, match="needs regrasp_table"):
-        load_policy("heuristic", ("regrasp_table_first=true",))
-
-
 def test_a_table_file_that_cannot_be_used_is_refused_clearly(tmp_path):
     with pytest.raises(RegraspTableError, match="no re-grasp table"):
         RegraspTable.load(tmp_path / "missing.npz")

@@ -273,7 +273,7 @@ class ContactPlannerPolicy(Policy):
 
     def _choose_contacts(self, episode: int, view: CubeView) -> Contacts:
         planned = self._planned(episode, view)
-        if not (self.skills.drops[episode] or self.config.regrasp_table_first):
+        if not self.skills.drops[episode]:
             return planned
         if self.search is not None:
             answer = self.search.take(episode, view, view.t * robot.CONTROL_DT_S)

@@ -123,7 +123,6 @@ class SkillConfig:
     # the search's answer counts this long after it began (simulation; ≥ its p99) [s]
     regrasp_search_latency_s: float = 0.46
     regrasp_table: bool = False  # after a drop: the strongest candidate, looked up
-    regrasp_table_first: bool = False  # the first grasp too (needs regrasp_table)
     timing: CarryTiming = field(default_factory=CarryTiming)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
@@ -150,8 +149,6 @@ class SkillConfig:
             raise ValueError(
                 "regrasp_candidates and regrasp_table are two ways to re-grasp: pick one"
             )
-        if self.regrasp_table_first and not self.regrasp_table:
-            raise ValueError("regrasp_table_first needs regrasp_table=true")
 
 
 class GraspAndCarry:
