@@ -5,7 +5,8 @@ import pytest
 
 from trifinger_hrl import robot
 from trifinger_hrl.diagnostics.plan_cost import (
-    camera_seen,
+    camera_capture_steps,
+    camera_seen_plan,
     plan_cost,
     planned_positions_world_m,
 )
@@ -14,16 +15,15 @@ from trifinger_hrl.task import parse_trajectory
 
 
 def test_the_camera_shows_each_10_hz_frame_90_steps_after_its_capture():
-    positions = np.arange(1000.0)[:, None] * np.ones(3)  # position = capture step
-    seen = camera_seen(positions)[:, 0]
-    assert (seen[:190] == 0.0).all()  # the frame of step 0 until the next one arrives
-    assert seen[190] == 100.0 and seen[289] == 100.0 and seen[290] == 200.0
+    captured = camera_capture_steps(1000)
+    assert (captured[:190] == 0).all()  # the frame of step 0 until the next one arrives
+    assert captured[190] == 100 and captured[289] == 100 and captured[290] == 200
 
 
 def test_the_cube_rests_until_the_carry_then_reaches_each_goal_by_its_switch():
     goal = [0.05, 0.0, 0.08]
     trajectory = parse_trajectory([(0, goal), (3000, [0.0, 0.05, 0.05])])
-    positions = planned_positions_world_m(trajectory, CarryTiming(), 0.7, 5000)
+    positions = planned_positions_world_m(trajectory, CarryTiming(), 0.7, np.arange(5000))
     np.testing.assert_array_equal(positions[:700], np.tile(robot.INITIAL_CUBE_POS_WORLD, (700, 1)))
     np.testing.assert_allclose(positions[2200], goal, atol=1e-12)  # arrived, not yet off
     np.testing.assert_allclose(positions[-1], [0.0, 0.05, 0.05], atol=1e-12)
@@ -38,7 +38,7 @@ def test_faster_carries_cost_less_and_a_cube_at_its_goal_costs_nothing():
         assert f.transit_xy + f.transit_z < s.transit_xy + s.transit_z
         assert s.steady_xy + s.steady_z == pytest.approx(0.0, abs=10.0)  # no tracking error
     still = parse_trajectory([(0, robot.INITIAL_CUBE_POS_WORLD.tolist())])
-    seen = camera_seen(planned_positions_world_m(still, CarryTiming(), 0.0, 3000))
+    seen = camera_seen_plan(still, CarryTiming(), 0.0, 3000)
     np.testing.assert_allclose(seen, np.tile(robot.INITIAL_CUBE_POS_WORLD, (3000, 1)))
 
 

@@ -35,3 +35,4 @@ EPISODE_STEPS = 120_000  # 2 min
 FIRST_GOAL_STEPS = 30_000
 GOAL_STEPS = 10_000
 CAMERA_DELAY_STEPS = 90  # pose arrives this many steps late
+CAMERA_RATE_FPS = 10  # the tracker's frames per second

@@ -2,7 +2,7 @@
 
 The cube rests at the centre until the first carry starts (``carry_start_s``), then
 moves exactly along ``CarryPlans``' chain of quintics. The score is read, as the
-official one is, from the camera: frames at ``CAMERA_PERIOD_STEPS``, each seen
+official one is, from the camera: a frame every ``CAMERA_PERIOD_STEPS``, each seen
 ``CAMERA_DELAY_STEPS`` after its capture. The difference between this and an
 episode's real cost is what tracking (and drops) cost; this part is what the timing
 (``CarryTiming``) and the start cost however well the cube is held, so it bounds what
@@ -21,30 +21,41 @@ from trifinger_hrl.runtime.results import EpisodeTrace
 from trifinger_hrl.skills.carry_plan import CarryPlans, CarryTiming
 from trifinger_hrl.task import Trajectory, sample_trajectory, step_costs
 
-CAMERA_PERIOD_STEPS = 100  # the tracker's 10 Hz frames [steps]
+CAMERA_PERIOD_STEPS = round(1.0 / (robot.CAMERA_RATE_FPS * robot.CONTROL_DT_S))  # [steps]
 
 
 def planned_positions_world_m(
-    trajectory: Trajectory, timing: CarryTiming, carry_start_s: float, n_steps: int
+    trajectory: Trajectory, timing: CarryTiming, carry_start_s: float, steps: np.ndarray
 ) -> np.ndarray:
-    """(n_steps, 3) the cube's true position [m] if it followed the carry plan exactly
-    from ``carry_start_s`` [s] on, resting at the centre before."""
+    """(len(steps), 3) the cube's true position [m] at each of ``steps`` (increasing) if
+    it followed the carry plan exactly from ``carry_start_s`` [s] on, resting at the
+    centre before."""
     plans = CarryPlans(1, len(trajectory), timing)
     plans.start(0, trajectory, carry_start_s, robot.INITIAL_CUBE_POS_WORLD)
-    first = min(n_steps, int(round(carry_start_s / robot.CONTROL_DT_S)))
-    positions = np.empty((n_steps, 3))
-    positions[:first] = robot.INITIAL_CUBE_POS_WORLD
-    for t in range(first, n_steps):
-        positions[t] = plans.evaluate(t * robot.CONTROL_DT_S, slice(None))[0][0]
+    first = int(round(carry_start_s / robot.CONTROL_DT_S))
+    positions = np.tile(robot.INITIAL_CUBE_POS_WORLD, (len(steps), 1))
+    for k, t in enumerate(steps):
+        if t >= first:
+            positions[k] = plans.evaluate(t * robot.CONTROL_DT_S, slice(None))[0][0]
     return positions
 
 
-def camera_seen(positions_world_m: np.ndarray) -> np.ndarray:
-    """What the camera reports at each step: the frame captured at
+def camera_capture_steps(n_steps: int) -> np.ndarray:
+    """(n_steps,) the capture step of the frame the camera reports at each step:
     ``⌊(t − delay) / period⌋ · period`` (the first frame before any has arrived)."""
-    steps = np.arange(len(positions_world_m))
-    captured = np.maximum(steps - robot.CAMERA_DELAY_STEPS, 0)
-    return positions_world_m[captured // CAMERA_PERIOD_STEPS * CAMERA_PERIOD_STEPS]
+    captured = np.maximum(np.arange(n_steps) - robot.CAMERA_DELAY_STEPS, 0)
+    return captured // CAMERA_PERIOD_STEPS * CAMERA_PERIOD_STEPS
+
+
+def camera_seen_plan(
+    trajectory: Trajectory, timing: CarryTiming, carry_start_s: float, n_steps: int
+) -> np.ndarray:
+    """(n_steps, 3) what the camera reports of a cube that follows the plan exactly; the
+    plan is evaluated at the frames' capture steps only."""
+    captured = camera_capture_steps(n_steps)
+    frames = np.unique(captured)
+    positions = planned_positions_world_m(trajectory, timing, carry_start_s, frames)
+    return positions[np.searchsorted(frames, captured)]
 
 
 def plan_cost(
@@ -58,7 +69,7 @@ def plan_cost(
     breakdowns = []
     for seed in seeds:
         trajectory = sample_trajectory(seed)
-        seen = camera_seen(planned_positions_world_m(trajectory, timing, carry_start_s, n_steps))
+        seen = camera_seen_plan(trajectory, timing, carry_start_s, n_steps)
         goals = trajectory.goals_of_steps(0, n_steps)
         trace = EpisodeTrace(seen, goals, step_costs(goals, seen))
         breakdowns.append(cost_breakdown(trace, trajectory))

@@ -43,7 +43,6 @@ PD_KP = np.array([15.0, 15.0, 9.0] * robot.N_FINGERS)
 PD_KD = np.array([0.5, 1.0, 0.5] * robot.N_FINGERS)
 SAFETY_KD = np.array([0.08, 0.08, 0.04] * robot.N_FINGERS)
 MAX_MOTOR_TORQUE_NM = 0.396  # SimFinger.max_motor_torque
-CAMERA_RATE_FPS = 10
 PUSH_SENSOR_SATURATION_N = 5.0
 PUSH_SENSOR_NO_CONTACT = 0.05
 
@@ -146,7 +145,7 @@ class BatchedMujocoPlatform:
             raise RuntimeError("the episodes' models differ in layout or time step")
         idx = next(iter(built.values()))[1]
         self.time_step_s = timesteps.pop()
-        self._camera_interval_steps = round((1.0 / CAMERA_RATE_FPS) / self.time_step_s)
+        self._camera_interval_steps = round((1.0 / robot.CAMERA_RATE_FPS) / self.time_step_s)
 
         # the initial state: robot at the default position (or the one given), cube at
         # the start pose (or the one given, quaternion x y z w), mj_forward
