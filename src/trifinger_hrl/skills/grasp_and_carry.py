@@ -68,6 +68,8 @@ from trifinger_hrl.task import Trajectory
 GRAVITY_MPS2 = np.array([0.0, 0.0, 9.81])
 _NEVER = np.iinfo(np.int64).max  # a tick that never comes
 CARRY_MODES = ("force", "position")
+#: the carries of a cube felt to be heavy: half the acceleration, 60 % of the speed
+GENTLE_TIMING = CarryTiming(peak_speed_mps=0.15, peak_accel_mps2=0.25)
 
 
 class Phase(enum.Enum):
@@ -124,6 +126,10 @@ class SkillConfig:
     regrasp_search_latency_s: float = 0.46
     regrasp_table: bool = False  # after a drop: the strongest candidate, looked up
     timing: CarryTiming = field(default_factory=CarryTiming)
+    # > 0: once the load estimate reads at least this mass, the episode's carry segments
+    # not yet begun, and its later carries, take ``gentle_timing`` [kg]; 0: never
+    gentle_above_kg: float = 0.0
+    gentle_timing: CarryTiming = field(default_factory=lambda: GENTLE_TIMING)
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
     estimate: CubeEstimateConfig = field(default_factory=CubeEstimateConfig)
@@ -138,6 +144,8 @@ class SkillConfig:
                 f"approach_tip_speed_mps must be ≥ 0 (0: off), got {self.approach_tip_speed_mps}"
             )
         check_durations("grasp_s", self.grasp_s)
+        if not self.gentle_above_kg >= 0.0:
+            raise ValueError(f"gentle_above_kg must be ≥ 0 (0: off), got {self.gentle_above_kg}")
         check_durations("release_s", self.release_s)
         if self.regrasp_candidates < 0:
             raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
@@ -217,6 +225,8 @@ class GraspAndCarry:
         self._grasp_offset_set = np.zeros(n, dtype=bool)
         # carry
         self._plans = CarryPlans(n, max(len(tr) for tr in self.trajectories), cfg.timing)
+        #: (N,) the load estimate has read ``gentle_above_kg``: carried gently from then on
+        self.gentle = np.zeros(n, dtype=bool)
         self._integral = np.zeros((n, 3))
         self._forces = np.zeros((n, 3, 3))  # QP fingertip forces [N]
         self._qp_due_t = np.full(n, _NEVER)  # tick at which a carry's QP is due next
@@ -398,7 +408,7 @@ class GraspAndCarry:
     def _start_carry(self, i: int, time_s: float) -> None:
         self._enter(i, CARRY, time_s)
         self.load.reset(i)
-        self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i])
+        self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i], self._timing(i))
         self._integral[i] = 0.0
         self._qp_due_t[i] = -1  # now
         self._earliest_qp_t = -1
@@ -431,12 +441,24 @@ class GraspAndCarry:
         for i in range(self.n):
             if self.phase[i] == CARRY:
                 paused_at = self._plans.evaluate(paused_t * robot.CONTROL_DT_S, [i])[0][0]
-                self._plans.start(i, self.trajectories[i], time_s, paused_at)
+                self._plans.start(i, self.trajectories[i], time_s, paused_at, self._timing(i))
             elif self.phase[i] == APPROACH:
                 self._has_grasp[i] = False
         self._next_event_s = -np.inf
 
     # -- helpers -----------------------------------------------------------------------
+    def _timing(self, i: int) -> CarryTiming:
+        """Episode ``i``'s carry timing: gentle once its cube was felt to be heavy."""
+        return self.config.gentle_timing if self.gentle[i] else self.config.timing
+
+    def _feel_heavy(self, episodes: np.ndarray, time_s: float) -> None:
+        """Carry ``episodes`` gently from now on where their load estimate (NaN until it
+        counts) reads ``gentle_above_kg`` or more: their segments not yet begun slow down."""
+        heavy = self.load.mass_kg[episodes] >= self.config.gentle_above_kg
+        for i in episodes[heavy & ~self.gentle[episodes]]:
+            self.gentle[i] = True
+            self._plans.retime(i, self.trajectories[i], time_s, self.config.gentle_timing)
+
     def _settled(self, time_s: float) -> np.ndarray:
         """Released, and the cube at rest or ``settle_timeout_s`` over (noisy frames disagree)."""
         end_s = self._release_begin_s + self.config.release_s
@@ -576,6 +598,8 @@ class GraspAndCarry:
                     cube_est[due, 2],
                     ref_acc[due, 2],
                 )
+                if self.config.gentle_above_kg > 0.0:
+                    self._feel_heavy(fresh, t * robot.CONTROL_DT_S)
             if self._position_mode:
                 self._dls[fresh] = dls_matrix(jacobians)
                 jf = forces[:, :, None, :] @ jacobians  # Jᵀ f per finger
