@@ -16,7 +16,6 @@ from trifinger_hrl.platform.mujoco_batch import BatchedMujocoPlatform
 from trifinger_hrl.platform.randomized import NOMINAL
 from trifinger_hrl.platform.safety import SIMULATION_SAFETY
 from trifinger_hrl.runtime.batch import BatchLoop
-from trifinger_hrl.skills.carry_plan import segment_duration_s
 from trifinger_hrl.skills.grasp_and_carry import CARRY
 from trifinger_hrl.task import sample_trajectory
 
@@ -146,32 +145,3 @@ def test_the_carry_feels_the_nominal_and_a_heavy_cube(kinematics):
         skills.step_batch(t, bad, last[0].camera)
     assert (skills.carried_mass_samples - before).tolist() == [1, 0]
     assert np.isfinite(skills.carried_mass_kg).all()
-
-
-def test_a_cube_felt_to_be_heavy_is_carried_gently(kinematics):
-    """With ``gentle_above_kg`` set, the 169 g cube's later segments take the gentle timing
-    once its estimate reads heavy; the 94 g cube's keep the default timing."""
-    nominal = NOMINAL.sample(np.random.default_rng(0))
-    masses_kg = robot.CUBE_MASS_KG * np.array([1.0, 1.8])
-    samples = [dataclasses.replace(nominal, cube_mass_kg=m) for m in masses_kg]
-    policy = trifinger_hrl.load_policy(
-        "heuristic", ["gentle_above_kg=0.15"], n=2, kinematics=kinematics
-    )
-    skills = policy.skills
-    trajectory = sample_trajectory(5)
-    loop = BatchLoop(
-        policy,
-        [trajectory] * 2,
-        BatchedMujocoPlatform(samples),
-        3_000,
-        safety_config=SIMULATION_SAFETY,
-    )
-    loop.run()
-    assert skills.drops.tolist() == [0, 0] and skills.gentle.tolist() == [False, True]
-    plans, config = skills._plans, skills.config
-    goals = trajectory.goals_world_m
-    for episode, timing in enumerate((config.timing, config.gentle_timing)):
-        k = plans.n_segments[episode] - 1  # the last segment: not begun by 3 s
-        assert plans.begin_s[episode, k] > 3.0
-        start, end = goals[plans.first_goal[episode] + k - 1], goals[plans.first_goal[episode] + k]
-        assert plans.duration_s[episode, k] == segment_duration_s(start, end, timing)

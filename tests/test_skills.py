@@ -96,31 +96,6 @@ def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
     np.testing.assert_allclose(plans.evaluate(6.0, [0])[0][0], [0.05, 0.05, 0.0325])
 
 
-def test_retime_slows_only_the_segments_not_yet_begun():
-    fast, slow = CarryTiming(), CarryTiming(peak_speed_mps=0.15, peak_accel_mps2=0.25)
-    plans = CarryPlans(1, len(TRAJECTORY), fast)
-    plans.start(0, TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]))
-    before_s = plans.evaluate(2.0, [0])[0][0]
-    durations_s, begins_s = plans.duration_s[0].copy(), plans.begin_s[0].copy()
-    plans.retime(0, TRAJECTORY, 2.0, slow)
-    np.testing.assert_array_equal(plans.evaluate(2.0, [0])[0][0], before_s)  # no jump
-    assert plans.duration_s[0, 0] == durations_s[0] and plans.begin_s[0, 0] == begins_s[0]
-    for k in (1, 2):
-        start, end = TRAJECTORY.goals_world_m[k - 1], TRAJECTORY.goals_world_m[k]
-        assert plans.duration_s[0, k] == segment_duration_s(start, end, slow) > durations_s[k]
-    # still half-way as the camera sees the switch, the longer segment begins earlier
-    assert plans.begin_s[0, 1] + plans.duration_s[0, 1] / 2 == pytest.approx(5.0 - 0.14)
-    assert plans.begin_s[0, 1] < begins_s[1]
-    # re-timed past the point a segment would have begun: it begins now, not in the past
-    late = CarryPlans(1, len(TRAJECTORY), fast)
-    late.start(0, TRAJECTORY, 1.0, np.array([0.0, 0.0, 0.0325]))
-    now_s = plans.begin_s[0, 1] + 0.01  # after the slow begin, before the fast one
-    assert now_s < late.begin_s[0, 1]
-    late.evaluate(now_s, [0])
-    late.retime(0, TRAJECTORY, now_s, slow)
-    assert late.begin_s[0, 1] == now_s
-
-
 @pytest.mark.parametrize("distance_m", [0.02, 0.08, 0.3])
 def test_carry_segments_keep_to_the_speed_and_acceleration_bounds(distance_m):
     timing = CarryTiming(peak_speed_mps=0.25, peak_accel_mps2=0.5, min_duration_s=0.1)

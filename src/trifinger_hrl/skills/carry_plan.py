@@ -56,8 +56,7 @@ def segment_duration_s(start: np.ndarray, end: np.ndarray, timing: CarryTiming) 
 
 
 class CarryPlans:
-    """Carry plans of ``n`` episodes; ``start`` sets one, ``retime`` slows one's future
-    segments, ``evaluate`` reads many.
+    """Carry plans of ``n`` episodes; ``start`` sets one, ``evaluate`` reads many.
 
     The segment each episode follows is kept in ``_current_*`` arrays, with its
     displacement ``end − start``, so a tick gathers and subtracts nothing; they move on
@@ -71,8 +70,6 @@ class CarryPlans:
         self.duration_s = np.ones((n, max_segments))
         self.begin_s = np.full((n, max_segments + 1), np.inf)  # padding never begins
         self.segment = np.zeros(n, dtype=int)  # the segment being followed
-        self.first_goal = np.zeros(n, dtype=int)  # the goal index of each plan's segment 0
-        self.n_segments = np.zeros(n, dtype=int)
         self._current_start = np.zeros((n, 3))
         self._current_delta = np.zeros((n, 3))  # segment end − start [m]
         self._current_duration_s = np.ones(n)
@@ -81,77 +78,33 @@ class CarryPlans:
         self._earliest_next_s = np.inf
 
     def start(
-        self,
-        episode: int,
-        trajectory: Trajectory,
-        start_time_s: float,
-        start_pos_world: np.ndarray,
-        timing: CarryTiming | None = None,
+        self, episode: int, trajectory: Trajectory, start_time_s: float, start_pos_world: np.ndarray
     ) -> None:
-        """Episode ``episode``'s plan from ``start_pos_world`` at ``start_time_s``, timed by
-        ``timing`` (None: the plans' own)."""
-        timing = timing or self.timing
+        """Episode ``episode``'s plan from ``start_pos_world`` at ``start_time_s``."""
+        timing = self.timing
         start_step = int(round(start_time_s / robot.CONTROL_DT_S))
         index = trajectory.goal_index(start_step)
         goals = trajectory.goals_world_m
         starts = [np.asarray(start_pos_world, dtype=float), *goals[index : len(trajectory) - 1]]
-        durations = [
-            segment_duration_s(start, goal, timing)
-            for start, goal in zip(starts, goals[index:], strict=True)
-        ]
+        begins, durations = [start_time_s], []
+        for k, (start, goal) in enumerate(zip(starts, goals[index:], strict=True)):
+            durations.append(segment_duration_s(start, goal, timing))
+            if k:
+                switch_s = trajectory.start_steps[index + k] * robot.CONTROL_DT_S
+                end_of_previous = begins[-1] + durations[-2]
+                begins.append(
+                    max(switch_s - durations[-1] / 2 - timing.anticipation_s, end_of_previous)
+                )
         n = len(durations)
         if n > self.start_pos.shape[1]:
             raise ValueError(f"a plan of {n} segments does not fit {self.start_pos.shape[1]}")
         self.start_pos[episode, :n] = starts
         self.end_pos[episode, :n] = goals[index:]
-        self.first_goal[episode] = index
-        self.n_segments[episode] = n
-        self._set_times(episode, trajectory, durations, [start_time_s], timing)
-        self._follow(np.array([episode]), np.zeros(1, dtype=int))
-
-    def retime(
-        self, episode: int, trajectory: Trajectory, time_s: float, timing: CarryTiming
-    ) -> None:
-        """Re-time the segments of ``episode``'s plan that have not begun at ``time_s`` by
-        ``timing``; the segment being followed is kept, and none begins before ``time_s``."""
-        current, n = int(self.segment[episode]), int(self.n_segments[episode])
-        durations = list(self.duration_s[episode, :n])
-        for k in range(current + 1, n):
-            durations[k] = segment_duration_s(
-                self.start_pos[episode, k], self.end_pos[episode, k], timing
-            )
-        begins = list(self.begin_s[episode, : current + 1])
-        self._set_times(episode, trajectory, durations, begins, timing, earliest_s=time_s)
-        self._follow(np.array([episode]), np.array([current]))
-
-    def _set_times(
-        self,
-        episode: int,
-        trajectory: Trajectory,
-        durations_s: list[float],
-        begins_s: list[float],
-        timing: CarryTiming,
-        earliest_s: float = -np.inf,
-    ) -> None:
-        """Durations and begin times of ``episode``'s segments: the ``begins_s`` given are
-        kept, and each later segment ``k`` begins at ``switch_k − T_k / 2 −
-        anticipation_s``, not before the previous one ends nor before ``earliest_s``."""
-        first_goal = int(self.first_goal[episode])
-        for k in range(len(begins_s), len(durations_s)):
-            switch_s = trajectory.start_steps[first_goal + k] * robot.CONTROL_DT_S
-            end_of_previous = begins_s[-1] + durations_s[k - 1]
-            begins_s.append(
-                max(
-                    switch_s - durations_s[k] / 2 - timing.anticipation_s,
-                    end_of_previous,
-                    earliest_s,
-                )
-            )
-        n = len(durations_s)
         self.duration_s[episode] = 1.0
-        self.duration_s[episode, :n] = durations_s
+        self.duration_s[episode, :n] = durations
         self.begin_s[episode] = np.inf
-        self.begin_s[episode, :n] = begins_s
+        self.begin_s[episode, :n] = begins
+        self._follow(np.array([episode]), np.zeros(1, dtype=int))
 
     def _follow(self, episodes: np.ndarray, segments: np.ndarray) -> None:
         self.segment[episodes] = segments

@@ -68,8 +68,6 @@ from trifinger_hrl.task import Trajectory
 GRAVITY_MPS2 = np.array([0.0, 0.0, 9.81])
 _NEVER = np.iinfo(np.int64).max  # a tick that never comes
 CARRY_MODES = ("force", "position")
-#: the carries of a cube felt to be heavy: half the acceleration, 60 % of the speed
-GENTLE_TIMING = CarryTiming(peak_speed_mps=0.15, peak_accel_mps2=0.25)
 
 
 class Phase(enum.Enum):
@@ -126,10 +124,11 @@ class SkillConfig:
     regrasp_search_latency_s: float = 0.46
     regrasp_table: bool = False  # after a drop: the strongest candidate, looked up
     timing: CarryTiming = field(default_factory=CarryTiming)
-    # > 0: once the load estimate reads at least this mass, the episode's carry segments
-    # not yet begun, and its later carries, take ``gentle_timing`` [kg]; 0: never
-    gentle_above_kg: float = 0.0
-    gentle_timing: CarryTiming = field(default_factory=lambda: GENTLE_TIMING)
+    # > 0: after this many carries in a row that each lost the cube within
+    # ``short_carry_s`` of its lift, the episode carries it along the table (its height
+    # held at rest, no vertical wrench): the grip cannot lift it; 0: never
+    table_after_short_carries: int = 0
+    short_carry_s: float = 2.0
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
     estimate: CubeEstimateConfig = field(default_factory=CubeEstimateConfig)
@@ -144,9 +143,11 @@ class SkillConfig:
                 f"approach_tip_speed_mps must be ≥ 0 (0: off), got {self.approach_tip_speed_mps}"
             )
         check_durations("grasp_s", self.grasp_s)
-        if not self.gentle_above_kg >= 0.0:
-            raise ValueError(f"gentle_above_kg must be ≥ 0 (0: off), got {self.gentle_above_kg}")
         check_durations("release_s", self.release_s)
+        if self.table_after_short_carries < 0:
+            count = self.table_after_short_carries
+            raise ValueError(f"table_after_short_carries must be ≥ 0 (0: off), got {count}")
+        check_durations("short_carry_s", self.short_carry_s)
         if self.regrasp_candidates < 0:
             raise ValueError(f"regrasp_candidates must be ≥ 0, got {self.regrasp_candidates}")
         if not self.regrasp_search_latency_s >= 0.0:
@@ -225,8 +226,10 @@ class GraspAndCarry:
         self._grasp_offset_set = np.zeros(n, dtype=bool)
         # carry
         self._plans = CarryPlans(n, max(len(tr) for tr in self.trajectories), cfg.timing)
-        #: (N,) the load estimate has read ``gentle_above_kg``: carried gently from then on
-        self.gentle = np.zeros(n, dtype=bool)
+        #: (N,) carried along the table from now on (``table_after_short_carries``)
+        self.on_table = np.zeros(n, dtype=bool)
+        self._any_on_table = False
+        self._short_carries = np.zeros(n, dtype=int)  # in a row, ending in a drop
         self._integral = np.zeros((n, 3))
         self._forces = np.zeros((n, 3, 3))  # QP fingertip forces [N]
         self._qp_due_t = np.full(n, _NEVER)  # tick at which a carry's QP is due next
@@ -408,7 +411,7 @@ class GraspAndCarry:
     def _start_carry(self, i: int, time_s: float) -> None:
         self._enter(i, CARRY, time_s)
         self.load.reset(i)
-        self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i], self._timing(i))
+        self._plans.start(i, self.trajectories[i], time_s, self._grasp_cube_pos[i])
         self._integral[i] = 0.0
         self._qp_due_t[i] = -1  # now
         self._earliest_qp_t = -1
@@ -416,6 +419,11 @@ class GraspAndCarry:
     def _start_release(self, i: int, time_s: float, tips: np.ndarray) -> None:
         self.drops[i] += 1
         self.total_drops += 1
+        cfg = self.config
+        short = time_s - self.phase_start_s[i] < cfg.short_carry_s
+        self._short_carries[i] = self._short_carries[i] + 1 if short else 0
+        if 0 < cfg.table_after_short_carries <= self._short_carries[i]:
+            self.on_table[i] = self._any_on_table = True
         away = tips - tips.mean(axis=0)
         away[:, 2] = 0.0
         away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
@@ -441,24 +449,12 @@ class GraspAndCarry:
         for i in range(self.n):
             if self.phase[i] == CARRY:
                 paused_at = self._plans.evaluate(paused_t * robot.CONTROL_DT_S, [i])[0][0]
-                self._plans.start(i, self.trajectories[i], time_s, paused_at, self._timing(i))
+                self._plans.start(i, self.trajectories[i], time_s, paused_at)
             elif self.phase[i] == APPROACH:
                 self._has_grasp[i] = False
         self._next_event_s = -np.inf
 
     # -- helpers -----------------------------------------------------------------------
-    def _timing(self, i: int) -> CarryTiming:
-        """Episode ``i``'s carry timing: gentle once its cube was felt to be heavy."""
-        return self.config.gentle_timing if self.gentle[i] else self.config.timing
-
-    def _feel_heavy(self, episodes: np.ndarray, time_s: float) -> None:
-        """Carry ``episodes`` gently from now on where their load estimate (NaN until it
-        counts) reads ``gentle_above_kg`` or more: their segments not yet begun slow down."""
-        heavy = self.load.mass_kg[episodes] >= self.config.gentle_above_kg
-        for i in episodes[heavy & ~self.gentle[episodes]]:
-            self.gentle[i] = True
-            self._plans.retime(i, self.trajectories[i], time_s, self.config.gentle_timing)
-
     def _settled(self, time_s: float) -> np.ndarray:
         """Released, and the cube at rest or ``settle_timeout_s`` over (noisy frames disagree)."""
         end_s = self._release_begin_s + self.config.release_s
@@ -531,11 +527,17 @@ class GraspAndCarry:
         cfg = self.config
         time_s = t * robot.CONTROL_DT_S
         ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
+        floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
+        if self._any_on_table:  # along the table: its height held at rest
+            table = self.on_table[c]
+            ref_pos[table, 2] = floor_m
+            ref_vel[table, 2] = ref_acc[table, 2] = 0.0
         error = ref_pos - cube_est
         integral = self._integral[c] + self._integral_gain_per_tick * error
         integral = np.minimum(np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m)
+        if self._any_on_table:
+            integral[table, 2] = 0.0  # no height to correct: the table holds it
         cube_target = ref_pos + integral
-        floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
         low = cube_target[:, 2] < floor_m
         if any_true(low):
             # the table: a target below resting height drags the cube along it (and out of
@@ -581,6 +583,8 @@ class GraspAndCarry:
             fresh = self._episodes[c][due]
             wrenches = np.zeros((len(fresh), 6))  # [force, torque]: no torque about the centre
             wrenches[:, :3] = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
+            if self._any_on_table:
+                wrenches[self.on_table[fresh], 2] = 0.0  # the table carries the weight
             forces = solve_grasp_forces([self._qp_problems[i] for i in fresh], wrenches)
             self._forces[fresh] = forces
             self._qp_due_t[fresh] = t + self.config.qp_period_ticks
@@ -598,8 +602,6 @@ class GraspAndCarry:
                     cube_est[due, 2],
                     ref_acc[due, 2],
                 )
-                if self.config.gentle_above_kg > 0.0:
-                    self._feel_heavy(fresh, t * robot.CONTROL_DT_S)
             if self._position_mode:
                 self._dls[fresh] = dls_matrix(jacobians)
                 jf = forces[:, :, None, :] @ jacobians  # Jᵀ f per finger
