@@ -42,12 +42,28 @@ def test_faster_carries_cost_less_and_a_cube_at_its_goal_costs_nothing():
     np.testing.assert_allclose(seen, np.tile(robot.INITIAL_CUBE_POS_WORLD, (3000, 1)))
 
 
+def test_along_the_table_the_plan_keeps_its_path_at_rest_height():
+    trajectory = parse_trajectory([(0, [0.05, 0.0, 0.08]), (3000, [0.0, 0.05, 0.05])])
+    steps = np.arange(0, 5000, 10)
+    lifted = planned_positions_world_m(trajectory, CarryTiming(), 0.7, steps)
+    table = planned_positions_world_m(trajectory, CarryTiming(), 0.7, steps, on_table=True)
+    np.testing.assert_array_equal(table[:, :2], lifted[:, :2])
+    assert (table[:, 2] == robot.INITIAL_CUBE_POS_WORLD[2]).all()
+    (lifted_cost,), (table_cost,) = (
+        plan_cost([3], CarryTiming(), 0.7, on_table=on) for on in (False, True)
+    )
+    assert table_cost.steady_z > 10 * lifted_cost.steady_z  # the height error stays
+    assert table_cost.total > lifted_cost.total
+
+
 def test_the_command_prints_the_bins_and_refuses_bad_input(capsys):
     from trifinger_hrl.cli import EXIT_BAD_INPUT, main
 
     assert main(["plan-cost", "--n", "1", "--set", "timing.peak_accel_mps2=1"]) == 0
     out = capsys.readouterr().out
     assert "timing.peak_accel_mps2=1" in out and "| startup | transit xy |" in out
+    assert main(["plan-cost", "--n", "1", "--on-table"]) == 0
+    assert "along the table" in capsys.readouterr().out
     assert main(["plan-cost", "--n", "0"]) == EXIT_BAD_INPUT
     assert main(["plan-cost", "--carry-start-s", "40"]) == EXIT_BAD_INPUT
     assert main(["plan-cost", "--set", "timing.peak_accel_mps2=-1"]) == EXIT_BAD_INPUT

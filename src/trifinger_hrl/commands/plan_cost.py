@@ -21,6 +21,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="when the first carry starts [s] (default 0.7: the default start on a "
         "centred cube, as `startup` measures it)",
     )
+    parser.add_argument(
+        "--on-table",
+        action="store_true",
+        help="the cube's height held at rest: a carry along the table, the floor of a cube "
+        "that cannot be lifted",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,8 +43,10 @@ def run(args: argparse.Namespace) -> int:
         [
             f"Plan-only cost: {args.policy}",
             *args.set,
+            *(["along the table"] if args.on_table else []),
             f"(carry from {args.carry_start_s} s, seeds {seeds[0]}–{seeds[-1]})",
         ]
     )
-    print(plan_cost_table(plan_cost(seeds, timing, args.carry_start_s), title), end="")
+    breakdowns = plan_cost(seeds, timing, args.carry_start_s, on_table=args.on_table)
+    print(plan_cost_table(breakdowns, title), end="")
     return 0

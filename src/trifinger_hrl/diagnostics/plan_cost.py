@@ -7,6 +7,10 @@ official one is, from the camera: a frame every ``CAMERA_PERIOD_STEPS``, each se
 episode's real cost is what tracking (and drops) cost; this part is what the timing
 (``CarryTiming``) and the start cost however well the cube is held, so it bounds what
 faster tracking alone can win.
+
+``on_table`` holds the plan's height at rest: a cube carried along the table
+(``SkillConfig.table_after_short_carries``), whose cost is then at least its height
+error under each goal, the floor of a cube that cannot be lifted.
 """
 
 from __future__ import annotations
@@ -25,11 +29,15 @@ CAMERA_PERIOD_STEPS = round(1.0 / (robot.CAMERA_RATE_FPS * robot.CONTROL_DT_S)) 
 
 
 def planned_positions_world_m(
-    trajectory: Trajectory, timing: CarryTiming, carry_start_s: float, steps: np.ndarray
+    trajectory: Trajectory,
+    timing: CarryTiming,
+    carry_start_s: float,
+    steps: np.ndarray,
+    on_table: bool = False,
 ) -> np.ndarray:
     """(len(steps), 3) the cube's true position [m] at each of ``steps`` (increasing) if
     it followed the carry plan exactly from ``carry_start_s`` [s] on, resting at the
-    centre before."""
+    centre before (``on_table``: its height at rest throughout)."""
     plans = CarryPlans(1, len(trajectory), timing)
     plans.start(0, trajectory, carry_start_s, robot.INITIAL_CUBE_POS_WORLD)
     first = int(round(carry_start_s / robot.CONTROL_DT_S))
@@ -37,6 +45,8 @@ def planned_positions_world_m(
     for k, t in enumerate(steps):
         if t >= first:
             positions[k] = plans.evaluate(t * robot.CONTROL_DT_S, slice(None))[0][0]
+    if on_table:
+        positions[:, 2] = robot.INITIAL_CUBE_POS_WORLD[2]
     return positions
 
 
@@ -48,13 +58,17 @@ def camera_capture_steps(n_steps: int) -> np.ndarray:
 
 
 def camera_seen_plan(
-    trajectory: Trajectory, timing: CarryTiming, carry_start_s: float, n_steps: int
+    trajectory: Trajectory,
+    timing: CarryTiming,
+    carry_start_s: float,
+    n_steps: int,
+    on_table: bool = False,
 ) -> np.ndarray:
     """(n_steps, 3) what the camera reports of a cube that follows the plan exactly; the
     plan is evaluated at the frames' capture steps only."""
     captured = camera_capture_steps(n_steps)
     frames = np.unique(captured)
-    positions = planned_positions_world_m(trajectory, timing, carry_start_s, frames)
+    positions = planned_positions_world_m(trajectory, timing, carry_start_s, frames, on_table)
     return positions[np.searchsorted(frames, captured)]
 
 
@@ -63,13 +77,14 @@ def plan_cost(
     timing: CarryTiming,
     carry_start_s: float,
     n_steps: int = robot.EPISODE_STEPS,
+    on_table: bool = False,
 ) -> list[CostBreakdown]:
     """The plan-only cost of ``sample_trajectory(seed)`` for each seed, in the bins of an
     evaluation report (startup, transit xy and z, steady xy and z)."""
     breakdowns = []
     for seed in seeds:
         trajectory = sample_trajectory(seed)
-        seen = camera_seen_plan(trajectory, timing, carry_start_s, n_steps)
+        seen = camera_seen_plan(trajectory, timing, carry_start_s, n_steps, on_table)
         goals = trajectory.goals_of_steps(0, n_steps)
         trace = EpisodeTrace(seen, goals, step_costs(goals, seen))
         breakdowns.append(cost_breakdown(trace, trajectory))
