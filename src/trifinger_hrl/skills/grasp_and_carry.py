@@ -126,7 +126,8 @@ class SkillConfig:
     timing: CarryTiming = field(default_factory=CarryTiming)
     # > 0: after this many carries in a row that each lost the cube within
     # ``short_carry_s`` of its lift, the episode carries it along the table (its height
-    # held at rest, no vertical wrench): the grip cannot lift it; 0: never
+    # held at rest, no vertical wrench) until the next goal switch, where it lifts
+    # again; one more short carry then returns it to the table; 0: never
     table_after_short_carries: int = 0
     short_carry_s: float = 2.0
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
@@ -226,9 +227,11 @@ class GraspAndCarry:
         self._grasp_offset_set = np.zeros(n, dtype=bool)
         # carry
         self._plans = CarryPlans(n, max(len(tr) for tr in self.trajectories), cfg.timing)
-        #: (N,) carried along the table from now on (``table_after_short_carries``)
+        #: (N,) carried along the table until the next goal switch
+        #: (``table_after_short_carries``)
         self.on_table = np.zeros(n, dtype=bool)
         self._any_on_table = False
+        self._table_until_s = np.full(n, np.inf)  # the switch at which it lifts again [s]
         self._short_carries = np.zeros(n, dtype=int)  # in a row, ending in a drop
         self._integral = np.zeros((n, 3))
         self._forces = np.zeros((n, 3, 3))  # QP fingertip forces [N]
@@ -424,6 +427,7 @@ class GraspAndCarry:
         self._short_carries[i] = self._short_carries[i] + 1 if short else 0
         if 0 < cfg.table_after_short_carries <= self._short_carries[i]:
             self.on_table[i] = self._any_on_table = True
+            self._table_until_s[i] = self._next_switch_s(i, time_s)
         away = tips - tips.mean(axis=0)
         away[:, 2] = 0.0
         away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
@@ -455,6 +459,25 @@ class GraspAndCarry:
         self._next_event_s = -np.inf
 
     # -- helpers -----------------------------------------------------------------------
+    def _next_switch_s(self, i: int, time_s: float) -> float:
+        """The time [s] of episode ``i``'s first goal switch after ``time_s`` (inf: none)."""
+        steps = self.trajectories[i].start_steps
+        k = int(np.searchsorted(steps, round(time_s / robot.CONTROL_DT_S), side="right"))
+        return steps[k] * robot.CONTROL_DT_S if k < len(steps) else np.inf
+
+    def _lift_again(self, time_s: float, floor_m: float) -> None:
+        """The episodes on the table whose goal has switched leave it: a carry re-plans
+        from its reference (at rest height) to the new goal, and one more short carry
+        returns it to the table."""
+        for i in np.flatnonzero(self.on_table & (time_s >= self._table_until_s)):
+            self.on_table[i], self._table_until_s[i] = False, np.inf
+            self._short_carries[i] = self.config.table_after_short_carries - 1
+            if self.phase[i] == CARRY:
+                start = self._plans.evaluate(time_s, [i])[0][0]
+                start[2] = floor_m
+                self._plans.start(i, self.trajectories[i], time_s, start)
+        self._any_on_table = any_true(self.on_table)
+
     def _settled(self, time_s: float) -> np.ndarray:
         """Released, and the cube at rest or ``settle_timeout_s`` over (noisy frames disagree)."""
         end_s = self._release_begin_s + self.config.release_s
@@ -526,8 +549,10 @@ class GraspAndCarry:
         """
         cfg = self.config
         time_s = t * robot.CONTROL_DT_S
-        ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
         floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
+        if self._any_on_table and time_s >= self._table_until_s.min():
+            self._lift_again(time_s, floor_m)
+        ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
         if self._any_on_table:  # along the table: its height held at rest
             table = self.on_table[c]
             ref_pos[table, 2] = floor_m
