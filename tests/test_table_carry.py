@@ -54,7 +54,7 @@ def kinematics():
 
 
 def test_a_cube_that_cannot_be_lifted_is_carried_along_the_table(kinematics):
-    lifting, lifted_seen, lifted_goals, _ = run((), kinematics)
+    lifting, lifted_seen, lifted_goals, _ = run(("table_after_short_carries=0",), kinematics)
     skills, seen, goals, on_table = run(("table_after_short_carries=2",), kinematics)
     assert not lifting.on_table[0] and lifting.drops[0] >= 10  # it tries again and again
     assert skills.drops[0] <= lifting.drops[0] / 2

@@ -128,7 +128,7 @@ class SkillConfig:
     # ``short_carry_s`` of its lift, the episode carries it along the table (its height
     # held at rest, no vertical wrench) until the next goal switch, where it lifts
     # again; one more short carry then returns it to the table; 0: never
-    table_after_short_carries: int = 0
+    table_after_short_carries: int = 3
     short_carry_s: float = 2.0
     gains: TipImpedanceGains = field(default_factory=TipImpedanceGains)
     qp: GraspQPConfig = field(default_factory=GraspQPConfig)
