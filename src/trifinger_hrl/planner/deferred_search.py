@@ -78,6 +78,9 @@ class WorkerProcess:
 
     def __init__(self, make_search: Callable[[], Search]) -> None:
         self._pool = ProcessPoolExecutor(1, initializer=_install, initargs=(make_search,))
+        # the pool starts its process at the first submit: here, before the loop, not at
+        # the first drop (a fork of the whole simulator process, inside a tick)
+        self._pool.submit(_ready).result()
 
     def start(self, planned: Contacts, view: CubeView, time_s: float) -> _Pending:
         return _Pending(view, time_s, future=self._pool.submit(_run, planned, view))
@@ -102,6 +105,10 @@ _worker_search: Search | None = None  # the worker process's own search
 def _install(make_search: Callable[[], Search]) -> None:
     global _worker_search
     _worker_search = make_search()
+
+
+def _ready() -> bool:
+    return _worker_search is not None
 
 
 def _run(planned: Contacts, view: CubeView) -> Contacts:
