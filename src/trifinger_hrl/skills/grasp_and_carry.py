@@ -17,7 +17,10 @@ Phases::
   which no command uses yet. ``carry_mode`` picks how the targets are tracked:
   ``"force"`` (task-space impedance + QP forces + gravity) or ``"position"``
   (joint targets for the platform PD from a damped least-squares step, with the
-  same feed-forward torques; its Jacobian terms are refreshed with the QP).
+  same feed-forward torques; its Jacobian terms are refreshed with the QP). After
+  ``table_after_short_carries`` carries in a row lost within ``short_carry_s`` of the
+  lift, the cube is carried along the table (height at rest, no vertical wrench) until
+  the next goal switch, where it is lifted again.
 - RELEASE: fingertips back off up and out; once the cube is still, APPROACH again
   with new contacts from the planner.
 
@@ -461,9 +464,9 @@ class GraspAndCarry:
     # -- helpers -----------------------------------------------------------------------
     def _next_switch_s(self, i: int, time_s: float) -> float:
         """The time [s] of episode ``i``'s first goal switch after ``time_s`` (inf: none)."""
-        steps = self.trajectories[i].start_steps
-        k = int(np.searchsorted(steps, round(time_s / robot.CONTROL_DT_S), side="right"))
-        return steps[k] * robot.CONTROL_DT_S if k < len(steps) else np.inf
+        trajectory = self.trajectories[i]
+        k = trajectory.goal_index(round(time_s / robot.CONTROL_DT_S)) + 1
+        return trajectory.start_steps[k] * robot.CONTROL_DT_S if k < len(trajectory) else np.inf
 
     def _lift_again(self, time_s: float, floor_m: float) -> None:
         """The episodes on the table whose goal has switched leave it: a carry re-plans
