@@ -394,3 +394,41 @@ def test_the_lone_finger_goes_onto_the_hinge_only_when_asked(on_hinge):
     np.testing.assert_allclose(heights[1:], pair, atol=1e-12)  # the pair where it was chosen
     expected = pair.mean() if on_hinge else chosen.points_cube_m[0, 2]
     assert heights[0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_grasp_held_still_reuses_its_forces_and_they_equal_a_fresh_solve(monkeypatch):
+    """The QP runs every ``qp_period_ticks``; an unchanged wrench is not solved again, and
+    the forces kept are bit for bit those a solve would give."""
+    from trifinger_hrl.control.grasp_qp import solve_grasp_forces
+    from trifinger_hrl.skills import grasp_and_carry
+
+    solved = []  # the wrench of every grasp solved
+    monkeypatch.setattr(
+        grasp_and_carry,
+        "solve_grasp_forces",
+        lambda problems, wrenches: solved.extend(wrenches.copy()) or solve_grasp_forces(
+            problems, wrenches
+        ),
+    )
+    policy = trifinger_hrl.load_policy("heuristic")
+    skills = policy.skills
+    qp_ticks, checked = [], []
+
+    def after_tick(tick):
+        if skills.phase[0] == grasp_and_carry.CARRY and skills._qp_due_t[0] == tick.t + 10:
+            qp_ticks.append(tick.t)  # this tick's QP ran
+            wrench = skills._forces_wrench[0]
+            fresh = solve_grasp_forces([skills._qp_problems[0]], wrench[None])[0]
+            checked.append(np.array_equal(fresh, skills._forces[0]))
+
+    run_episode(
+        policy,
+        TRAJECTORY,
+        trifinger_hrl.make_platform("mujoco"),
+        n_steps=5000,  # the first carry ends about 2.2 s in; the cube is then held still
+        on_tick=after_tick,
+        safety_config=SIMULATION_SAFETY,
+    )
+    assert len(qp_ticks) > 200 and all(checked)
+    assert 20 < len(solved) < len(qp_ticks) / 2  # the carry's moves solve, the hold does not
+    assert all(not np.array_equal(a, b) for a, b in zip(solved, solved[1:]))

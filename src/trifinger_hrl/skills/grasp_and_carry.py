@@ -238,6 +238,7 @@ class GraspAndCarry:
         self._short_carries = np.zeros(n, dtype=int)  # in a row, ending in a drop
         self._integral = np.zeros((n, 3))
         self._forces = np.zeros((n, 3, 3))  # QP fingertip forces [N]
+        self._forces_wrench = np.full((n, 6), np.nan)  # … solved for this wrench (NaN: none)
         self._qp_due_t = np.full(n, _NEVER)  # tick at which a carry's QP is due next
         self._earliest_qp_t = _NEVER
         self._dls = np.zeros((n, 3, 3, 3))  # DLS matrices J_iᵀ(J_i J_iᵀ + λI)⁻¹
@@ -400,6 +401,7 @@ class GraspAndCarry:
         self._min_normal_N[i] = self.qp.min_normal_forces_N(-outward)
         self.unopposed_fingers[i] = unopposed(-outward)
         self._qp_problems[i] = self.qp.problem(self._tip_offsets[i], self._normals[i])
+        self._forces_wrench[i] = np.nan
         self._grasp_offset_set[i] = False
 
     def _leg_durations_s(self, start_m: np.ndarray, end_m: np.ndarray) -> np.ndarray:
@@ -613,8 +615,16 @@ class GraspAndCarry:
             wrenches[:, :3] = robot.CUBE_MASS_KG * (ref_acc[due] + GRAVITY_MPS2)
             if self._any_on_table:
                 wrenches[self.on_table[fresh], 2] = 0.0  # the table carries the weight
-            forces = solve_grasp_forces([self._qp_problems[i] for i in fresh], wrenches)
-            self._forces[fresh] = forces
+            # a grasp held still asks the same wrench again and again: the same problem and
+            # wrench give the same forces, so only a changed wrench is solved
+            changed = ~(wrenches == self._forces_wrench[fresh]).all(axis=1)
+            if any_true(changed):
+                solve = fresh[changed]
+                self._forces[solve] = solve_grasp_forces(
+                    [self._qp_problems[i] for i in solve], wrenches[changed]
+                )
+                self._forces_wrench[solve] = wrenches[changed]
+            forces = self._forces[fresh]
             self._qp_due_t[fresh] = t + self.config.qp_period_ticks
             if all_jacobians is None:
                 jacobians = self.kinematics.tips_and_jacobians(q[due])[1]
