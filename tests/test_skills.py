@@ -403,19 +403,19 @@ def test_a_grasp_held_still_reuses_its_forces_and_they_equal_a_fresh_solve(monke
     from trifinger_hrl.skills import grasp_and_carry
 
     solved = []  # the wrench of every grasp solved
-    monkeypatch.setattr(
-        grasp_and_carry,
-        "solve_grasp_forces",
-        lambda problems, wrenches: solved.extend(wrenches.copy()) or solve_grasp_forces(
-            problems, wrenches
-        ),
-    )
+
+    def counted_solve(problems, wrenches):
+        solved.extend(wrenches.copy())
+        return solve_grasp_forces(problems, wrenches)
+
+    monkeypatch.setattr(grasp_and_carry, "solve_grasp_forces", counted_solve)
     policy = trifinger_hrl.load_policy("heuristic")
     skills = policy.skills
+    period = skills.config.qp_period_ticks
     qp_ticks, checked = [], []
 
     def after_tick(tick):
-        if skills.phase[0] == grasp_and_carry.CARRY and skills._qp_due_t[0] == tick.t + 10:
+        if skills.phase[0] == grasp_and_carry.CARRY and skills._qp_due_t[0] == tick.t + period:
             qp_ticks.append(tick.t)  # this tick's QP ran
             wrench = skills._forces_wrench[0]
             fresh = solve_grasp_forces([skills._qp_problems[0]], wrench[None])[0]
@@ -431,4 +431,4 @@ def test_a_grasp_held_still_reuses_its_forces_and_they_equal_a_fresh_solve(monke
     )
     assert len(qp_ticks) > 200 and all(checked)
     assert 20 < len(solved) < len(qp_ticks) / 2  # the carry's moves solve, the hold does not
-    assert all(not np.array_equal(a, b) for a, b in zip(solved, solved[1:]))
+    assert all(not np.array_equal(a, b) for a, b in zip(solved, solved[1:], strict=False))
