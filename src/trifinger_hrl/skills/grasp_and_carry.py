@@ -306,7 +306,7 @@ class GraspAndCarry:
             )
             if not self._position_mode:
                 position = np.full((self.n, robot.N_JOINTS), np.nan)
-            return JointCommands(torque, position)
+            return JointCommands.trusted(torque, position)  # (N, 9) each, by construction
         torque = np.empty((self.n, robot.N_JOINTS))
         position = np.full((self.n, robot.N_JOINTS), np.nan)
         if any_true(carrying):
