@@ -19,7 +19,7 @@ from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.skills.grasp_and_carry import CARRY
 from trifinger_hrl.task import sample_trajectory
 
-QP_TICKS = 10  # the skills' QP period: one sample per 10 ms
+QP_TICKS = 10  # these tests feed a sample every 10 ms (the skills' QP: every 20 ticks)
 
 
 def still_log(**kwargs):
@@ -141,7 +141,7 @@ def test_the_carry_feels_the_nominal_and_a_heavy_cube(kinematics):
     torque[1] = np.nan
     bad = RobotObservations(robots.position_rad, robots.velocity_radps, torque, robots.tip_force)
     before = skills.carried_mass_samples.copy()
-    for t in range(loop.k, loop.k + QP_TICKS):
+    for t in range(loop.k, loop.k + skills.config.qp_period_ticks):
         skills.step_batch(t, bad, last[0].camera)
     assert (skills.carried_mass_samples - before).tolist() == [1, 0]
     assert np.isfinite(skills.carried_mass_kg).all()

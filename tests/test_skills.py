@@ -429,6 +429,6 @@ def test_a_grasp_held_still_reuses_its_forces_and_they_equal_a_fresh_solve(monke
         on_tick=after_tick,
         safety_config=SIMULATION_SAFETY,
     )
-    assert len(qp_ticks) > 200 and all(checked)
+    assert len(qp_ticks) > 100 and all(checked)
     assert 20 < len(solved) < len(qp_ticks) / 2  # the carry's moves solve, the hold does not
     assert all(not np.array_equal(a, b) for a, b in zip(solved, solved[1:], strict=False))

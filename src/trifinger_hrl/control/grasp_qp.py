@@ -20,7 +20,7 @@ so the QP always returns forces; ``feasible`` says whether ``G f = w`` was met.
 Only the wrench changes while a grasp holds: the lever arms ``p_i − c`` are the
 fingertips' fixed offsets from the cube's centre. So everything else (``G``, the
 Hessian ``(WG)ᵀWG + εI``, the map from ``w`` to the gradient ``−(WG)ᵀW w``, the
-inequalities) is built once per grasp (``GraspProblem``), and a solve at 100 Hz is
+inequalities) is built once per grasp (``GraspProblem``), and a solve at 50 Hz is
 one matrix-vector product and one call of daqp's own ``solve``. (``qpsolvers.solve_qp``
 gives the same solution but builds and checks its problem on every call: about two
 thirds of a solve's time in the 1 kHz loop; ``tests/test_control.py`` checks the two agree.)

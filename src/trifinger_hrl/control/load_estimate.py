@@ -9,7 +9,7 @@ between the fingers; what is left carries the cube's weight and its acceleration
 
 with ``a_z`` the carry plan's reference vertical acceleration (at most 0.5 m/s² with
 the default ``CarryTiming``, 5 % of ``g₀``). One sample per carrying episode comes on
-each of the skills' QP ticks (100 Hz), where ``J`` and ``g`` are at hand. A sample
+each of the skills' QP ticks (50 Hz), where ``J`` and ``g`` are at hand. A sample
 counts when the cube is lifted (the estimate ``table_margin_m`` above its resting
 height: the table carries none of it), while the arm is about still (every joint
 slower than ``max_joint_speed_radps``: the fingers' own inertia is not modelled, nor
@@ -19,8 +19,8 @@ invertible; any other sample is skipped.
 The filter, per episode from its grasp on: ``m̂_k = m̂_{k−1} + w_k (m_k − m̂_{k−1})``
 with ``w_k = max(1 / k, Δt / T)``: the running mean of the first ``T / Δt`` samples,
 then a first-order low-pass of time constant ``T = time_constant_s`` (0.5 s: a
-bandwidth of ``1 / (2π T)`` ≈ 0.3 Hz) over the samples' period ``Δt`` (10 ms).
-The estimate counts after ``min_samples`` samples (0.2 s of lifted, still carry).
+bandwidth of ``1 / (2π T)`` ≈ 0.3 Hz) over the samples' period ``Δt`` (20 ms).
+The estimate counts after ``min_samples`` samples (0.4 s of lifted, still carry).
 What the fingers do not carry is not felt: a cube that also rests on the wall or
 slides down in the grasp reads light, even below zero. The contacts lie about 11 mm
 from the tip frames whose Jacobians ``J_i`` are, which reads about 4 % heavy.

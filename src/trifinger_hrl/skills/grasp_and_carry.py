@@ -120,7 +120,7 @@ class SkillConfig:
     lost_contact_m: float = 0.025  # estimated cube slipped this far from the fingertips
     integral_gain_per_s: float = 1.5  # cube-error integral in the fingertip targets
     integral_limit_m: float = 0.02
-    qp_period_ticks: int = 10  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 100 Hz
+    qp_period_ticks: int = 20  # QP forces (and, in position mode, DLS matrix and Jᵀf) at 50 Hz
     replan_after_pause_s: float = 0.05  # not stepped this long (a safety hold): re-plan
     regrasp_candidates: int = 0  # after a drop: the strongest of the planner's and these many
     # the search's answer counts this long after it began (simulation; ≥ its p99) [s]
@@ -282,7 +282,7 @@ class GraspAndCarry:
         measured_torque = getattr(robots, "torque_Nm", None)
         kinematics, estimator = self.kinematics, self.estimator
         carrying, all_carrying = self._carrying, self._all_carrying
-        # a position-mode carry needs J only for the QP (100 Hz), which takes the due
+        # a position-mode carry needs J only for the QP (50 Hz), which takes the due
         # episodes' own; on one episode's QP tick (N = 1) one pass gives tips and J
         if self._position_mode and all_carrying and (self.n > 1 or t < self._earliest_qp_t):
             tips, jacobians = kinematics.tip_positions(q), None
@@ -598,8 +598,8 @@ class GraspAndCarry:
             )
             return torque, np.nan
         # joint targets: one damped least-squares step from the measured joints. Its
-        # matrix and the force torques Jᵀf are refreshed with the QP (100 Hz): over 10 ms
-        # J changes by a median 3e-6 and at most 1.3 % (seed 0, 60 s of carrying), and
+        # matrix and the force torques Jᵀf are refreshed with the QP (50 Hz): over 20 ms
+        # J changes by a median 4e-6 and at most 2.1 % (seed 0, 60 s of carrying), and
         # the step itself is small (tracking error + squeeze depth).
         q_ref = q + apply_blocks(self._dls[c], tip_ref - tips)
         return self._force_torque[c] + gravity, q_ref
