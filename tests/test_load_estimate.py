@@ -19,7 +19,7 @@ from trifinger_hrl.runtime.batch import BatchLoop
 from trifinger_hrl.skills.grasp_and_carry import CARRY
 from trifinger_hrl.task import sample_trajectory
 
-QP_TICKS = 10  # these tests feed a sample every 10 ms (the skills' QP: every 20 ticks)
+QP_TICKS = 10  # these tests feed a sample every 10 ms (the skills: SkillConfig.qp_period_ticks)
 
 
 def still_log(**kwargs):
