@@ -19,12 +19,17 @@ $(STAMP): setup.cfg pyproject.toml
 demo: venv
 	$(BIN)/trifinger-hrl demo --out demo
 
+# pytest-xdist: one worker per core (TEST_WORKERS=1 for one process); the tests that
+# start Ray share one worker (``xdist_group("ray")``), one at a time.
+TEST_WORKERS ?= auto
+PYTEST := $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+
 test: venv
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 # The edit loop: the tests not marked slow (no full episodes, no fresh installs).
 test-fast: venv
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 eval: venv
 	$(BIN)/trifinger-hrl evaluate --n 10 --seed 0 --out eval

@@ -33,6 +33,9 @@ from trifinger_hrl.training.batch_collect import (
 from trifinger_hrl.training.env import HighLevelEnv, PlannerEnvConfig
 from trifinger_hrl.training.training_log import EPISODE_COLUMNS
 
+#: the training runs below use two Ray actors: one at a time, on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("ray")
+
 BIN = Path(sys.executable).parent
 TINY = [
     "--backend", "mujoco", "--episode-s", "2", "--eval-seeds", "5", "--learning-starts", "1",

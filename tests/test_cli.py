@@ -401,6 +401,7 @@ def test_run_sim_writes_a_log_that_plot_log_draws(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("ray")  # two Ray workers
 def test_ablation_smoke(tmp_path):
     out = tmp_path / "ablation"
     proc = cli(

@@ -17,6 +17,9 @@ from cli_helpers import BIN, alive, assert_bad_input, cli, descendants, ray_work
 from trifinger_hrl.evaluation.evaluate import evaluate, seeded_trajectories
 from trifinger_hrl.parallel import local_workers, run_tasks
 
+#: Ray's tests run one at a time, on one pytest-xdist worker (``--dist loadgroup``)
+pytestmark = pytest.mark.xdist_group("ray")
+
 SHORT = {"n_steps": 1000, "backend": "mujoco", "progress": False}
 
 
