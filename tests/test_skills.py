@@ -96,6 +96,16 @@ def test_carry_plan_is_half_way_when_the_camera_sees_the_switch():
     np.testing.assert_allclose(plans.evaluate(6.0, [0])[0][0], [0.05, 0.05, 0.0325])
 
 
+def test_a_plans_position_alone_is_the_position_of_its_full_evaluation():
+    plans = CarryPlans(3, len(TRAJECTORY))
+    for episode, (start_s, x) in enumerate([(0.5, 0.0), (2.0, 0.05), (7.5, -0.04)]):
+        plans.start(episode, TRAJECTORY, start_s, np.array([x, 0.02, 0.0325]))
+    for time_s in np.arange(0.0, 12.0, 0.037):
+        for episodes in (slice(None), [1], np.array([0, 2])):
+            position = plans.position(time_s, episodes)
+            assert np.array_equal(position, plans.evaluate(time_s, episodes)[0])
+
+
 @pytest.mark.parametrize("distance_m", [0.02, 0.08, 0.3])
 def test_carry_segments_keep_to_the_speed_and_acceleration_bounds(distance_m):
     timing = CarryTiming(peak_speed_mps=0.25, peak_accel_mps2=0.5, min_duration_s=0.1)

@@ -54,6 +54,7 @@ class CubeStateEstimator:
         self.skipped_steps = 0
         self.offset = np.zeros((n, 3))
         self.offset_valid = np.zeros(n, dtype=bool)
+        self._all_valid = False  # all_true(offset_valid)
         self.camera_position = np.full((n, 3), np.nan)
         self._seen_frame = np.zeros(n, dtype=bool)
         self._last_timestamp = np.full(n, np.nan)  # NaN differs from every timestamp
@@ -72,11 +73,15 @@ class CubeStateEstimator:
         """Estimates of the cube positions at step ``t`` [m] (N, 3).
 
         ``camera_pos_world`` (N, 3), ``camera_timestamp`` and ``confidence`` (N,),
-        ``tip_pos_world`` (N, 3, 3), ``held`` (N,) bool.
+        ``tip_pos_world`` (N, 3, 3), ``held`` (N,) bool. The estimator keeps ``held``
+        (as ``offset_valid``): pass a new array when it changes, never the same one
+        written in place (the same object again means the same flags, whose tests are
+        then skipped).
         """
         ring = self._history.shape[1]
-        # ``ndarray.sum`` is this reduction behind two Python wrappers (1 µs on these sizes)
-        centroid = np.add.reduce(tip_pos_world, axis=1) / 3.0
+        # the sum over the fingers in their order, as ``sum(axis=1)`` adds: the same bits,
+        # and in the loop cheaper than a reduction's set-up
+        centroid = (tip_pos_world[:, 0] + tip_pos_world[:, 1] + tip_pos_world[:, 2]) / 3.0
         self.skipped_steps = 0 if self._last_t is None else max(t - self._last_t - 1, 0)
         if self.skipped_steps:
             # not called for a while (a safety hold keeps the joints still): the skipped
@@ -96,16 +101,19 @@ class CubeStateEstimator:
             self.camera_position = np.where(new[:, None], camera_pos_world, self.camera_position)
             self._seen_frame |= new
             remeasure = held & (new | ~self.offset_valid)
+        elif held is self.offset_valid:  # held as on the last tick: every offset measured
+            remeasure = None
         else:
             remeasure = held > self.offset_valid  # held, and no offset yet
-        if any_true(remeasure):
+        if remeasure is not None and any_true(remeasure):
             self.changed = True
             captured = self._history[:, (t - self.config.delay_steps) % ring]
             measured = self.camera_position - captured
             blended = self.offset + self.config.offset_gain * (measured - self.offset)
             offset = np.where(self.offset_valid[:, None], blended, measured)
             self.offset = np.where(remeasure[:, None], offset, self.offset)
-        self.offset_valid = held
-        if all_true(held):
+        if held is not self.offset_valid:
+            self.offset_valid, self._all_valid = held, all_true(held)
+        if self._all_valid:
             return centroid + self.offset
         return np.where(held[:, None], centroid + self.offset, self.camera_position)

@@ -50,9 +50,10 @@ class TriFingerKinematics:
     def tip_positions(self, q_rad: np.ndarray) -> np.ndarray:
         """Fingertip positions in the world frame [m], shape (3, 3): row i is finger i."""
         pin.forwardKinematics(self.model, self.data, q_rad)
-        return np.array(
-            [pin.updateFramePlacement(self.model, self.data, i).translation for i in self._tip_ids]
-        )
+        tips = np.empty((3, 3))  # filled row by row: cheaper than np.array of a list
+        for finger, frame in enumerate(self._tip_ids):
+            tips[finger] = pin.updateFramePlacement(self.model, self.data, frame).translation
+        return tips
 
     def tip_jacobians(self, q_rad: np.ndarray) -> np.ndarray:
         """Translational tip Jacobians ∂x_i/∂q_i, shape (3, 3, 3): block i is finger i's 3×3."""

@@ -72,10 +72,27 @@ def quintic_segment(
     A batch of one path (the real robot's) scales in scalar arithmetic: the same
     operations in the same order, so the same bits, without an array call per operation.
     """
+    s, ds, dds = _segment_scaling(delta, duration_s, start_time_s, time_s)
+    return start + s * delta, ds * delta, dds * delta
+
+
+def quintic_segment_position(
+    start: np.ndarray,
+    delta: np.ndarray,
+    duration_s: np.ndarray,
+    start_time_s: np.ndarray,
+    time_s: float,
+) -> np.ndarray:
+    """The position of ``quintic_segment`` alone [m] (B, …, 3), the same bits."""
+    return start + _segment_scaling(delta, duration_s, start_time_s, time_s)[0] * delta
+
+
+def _segment_scaling(delta, duration_s, start_time_s, time_s):
+    """``quintic_scaling`` of B paths at ``time_s``, shaped to broadcast over ``delta``."""
     if len(duration_s) == 1:
         duration_s, start_time_s = float(duration_s[0]), float(start_time_s[0])
     s, ds, dds = quintic_scaling(time_s - start_time_s, duration_s)
     if isinstance(s, np.ndarray):  # one scaling per path, over the path's trailing axes
-        shape = s.shape + (1,) * (start.ndim - s.ndim)
+        shape = s.shape + (1,) * (delta.ndim - s.ndim)
         s, ds, dds = s.reshape(shape), ds.reshape(shape), dds.reshape(shape)
-    return start + s * delta, ds * delta, dds * delta
+    return s, ds, dds

@@ -44,7 +44,7 @@ def planned_positions_world_m(
     positions = np.tile(robot.INITIAL_CUBE_POS_WORLD, (len(steps), 1))
     for k, t in enumerate(steps):
         if t >= first:
-            positions[k] = plans.evaluate(t * robot.CONTROL_DT_S, slice(None))[0][0]
+            positions[k] = plans.position(t * robot.CONTROL_DT_S, slice(None))[0]
     if on_table:
         positions[:, 2] = robot.INITIAL_CUBE_POS_WORLD[2]
     return positions

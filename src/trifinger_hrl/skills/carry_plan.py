@@ -20,6 +20,7 @@ from trifinger_hrl.control.quintic import (
     PEAK_SPEED_FACTOR,
     check_durations,
     quintic_segment,
+    quintic_segment_position,
 )
 from trifinger_hrl.task import Trajectory
 
@@ -120,9 +121,18 @@ class CarryPlans:
     def evaluate(self, time_s: float, episodes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position [m], velocity [m/s], acceleration [m/s²] (B, 3) of the cubes
         of ``episodes`` (an index array or slice)."""
+        return quintic_segment(*self._segments_at(time_s, episodes))
+
+    def position(self, time_s: float, episodes) -> np.ndarray:
+        """The reference position of ``evaluate`` alone [m] (B, 3), the same bits."""
+        return quintic_segment_position(*self._segments_at(time_s, episodes))
+
+    def _segments_at(self, time_s: float, episodes) -> tuple:
+        """The arguments of ``quintic_segment`` for the segments ``episodes`` follow at
+        ``time_s``."""
         if time_s >= self._earliest_next_s:
             self._advance(time_s)
-        return quintic_segment(
+        return (
             self._current_start[episodes],
             self._current_delta[episodes],
             self._current_duration_s[episodes],

@@ -457,7 +457,7 @@ class GraspAndCarry:
             return
         for i in range(self.n):
             if self.phase[i] == CARRY:
-                paused_at = self._plans.evaluate(paused_t * robot.CONTROL_DT_S, [i])[0][0]
+                paused_at = self._plans.position(paused_t * robot.CONTROL_DT_S, [i])[0]
                 self._plans.start(i, self.trajectories[i], time_s, paused_at)
             elif self.phase[i] == APPROACH:
                 self._has_grasp[i] = False
@@ -478,7 +478,7 @@ class GraspAndCarry:
             self.on_table[i], self._table_until_s[i] = False, np.inf
             self._short_carries[i] = self.config.table_after_short_carries - 1
             if self.phase[i] == CARRY:
-                start = self._plans.evaluate(time_s, [i])[0][0]
+                start = self._plans.position(time_s, [i])[0]
                 start[2] = floor_m
                 self._plans.start(i, self.trajectories[i], time_s, start)
         self._any_on_table = any_true(self.on_table)
@@ -557,11 +557,16 @@ class GraspAndCarry:
         floor_m = 0.5 * robot.CUBE_WIDTH_M + cfg.table_clearance_m
         if self._any_on_table and time_s >= self._table_until_s.min():
             self._lift_again(time_s, floor_m)
-        ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
+        position_mode, qp_due = self._position_mode, t >= self._earliest_qp_t
+        if position_mode and not qp_due:  # the reference's rates are not used
+            ref_pos, ref_vel, ref_acc = self._plans.position(time_s, c), None, None
+        else:
+            ref_pos, ref_vel, ref_acc = self._plans.evaluate(time_s, c)
         if self._any_on_table:  # along the table: its height held at rest
             table = self.on_table[c]
             ref_pos[table, 2] = floor_m
-            ref_vel[table, 2] = ref_acc[table, 2] = 0.0
+            if ref_vel is not None:
+                ref_vel[table, 2] = ref_acc[table, 2] = 0.0
         error = ref_pos - cube_est
         integral = self._integral[c] + self._integral_gain_per_tick * error
         integral = np.minimum(np.maximum(integral, -cfg.integral_limit_m), cfg.integral_limit_m)
@@ -580,8 +585,7 @@ class GraspAndCarry:
         self._integral[c] = integral
         offsets = self._tip_offsets[c]
         tip_ref = cube_target[:, None] + offsets
-        position_mode = self._position_mode
-        if t >= self._earliest_qp_t:
+        if qp_due:
             self._solve_qp(c, t, q, dq, all_jacobians, ref_acc, gravity, cube_est, all_torque)
         if not position_mode:
             jacobians = all_jacobians[c]
