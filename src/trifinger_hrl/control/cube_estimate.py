@@ -90,6 +90,7 @@ class CubeStateEstimator:
             self._history[:, skipped] = centroid[:, None]
         self._last_t = t
         self._history[:, t % ring] = centroid
+        held_as_before = held is self.offset_valid  # then its flags are those of last tick
         self.new_frame = camera_timestamp != self._last_timestamp
         self.changed = False
         if any_true(self.new_frame):
@@ -101,7 +102,7 @@ class CubeStateEstimator:
             self.camera_position = np.where(new[:, None], camera_pos_world, self.camera_position)
             self._seen_frame |= new
             remeasure = held & (new | ~self.offset_valid)
-        elif held is self.offset_valid:  # held as on the last tick: every offset measured
+        elif held_as_before:  # every held episode's offset is measured already
             remeasure = None
         else:
             remeasure = held > self.offset_valid  # held, and no offset yet
@@ -112,7 +113,7 @@ class CubeStateEstimator:
             blended = self.offset + self.config.offset_gain * (measured - self.offset)
             offset = np.where(self.offset_valid[:, None], blended, measured)
             self.offset = np.where(remeasure[:, None], offset, self.offset)
-        if held is not self.offset_valid:
+        if not held_as_before:
             self.offset_valid, self._all_valid = held, all_true(held)
         if self._all_valid:
             return centroid + self.offset
